@@ -13,7 +13,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from pixel_b2pd.config import install
+from pixel_b2pd.config import install, with_resumed_options
 from pixel_b2pd.errors import RunError
 
 install()
@@ -32,6 +32,7 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    sys.argv[1:] = with_resumed_options(sys.argv[1:])
     try:
         main()
     except SystemExit as stop:

@@ -1,13 +1,15 @@
-"""Configuration glue: the ``tuned`` and ``run_dir`` resolvers, DMC tasks without a yaml file, and the agent factory."""
+"""Configuration glue: the ``tuned`` and ``run_dir`` resolvers, DMC tasks without a yaml file, a resumed run's options, and the agent factory."""
 
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 from typing import Any
 
 import hydra
 import torch
+import yaml
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
@@ -71,6 +73,38 @@ def run_dir(default: str, *, _root_: DictConfig) -> str:
     """Hydra's run directory: the run being resumed, else a fresh one (``resume=auto`` keeps the default)."""
     resume = _lookup(_root_, "resume")
     return str(resume) if resume and resume != "auto" else default
+
+
+def _override_key(argument: str) -> str:
+    return argument.split("=", 1)[0].lstrip("+~")
+
+
+def with_resumed_options(arguments: list[str]) -> list[str]:
+    """The command line, preceded by the options of the run that its ``resume=<run dir>`` continues.
+
+    A resumed run is the same experiment, so the options it was started with
+    (Hydra's ``.hydra/overrides.yaml`` in the run's directory, which each resume
+    rewrites) apply again, and ``python train.py resume=<run dir>`` alone
+    continues it; an option on the command line (e.g. a larger
+    ``num_train_frames``) takes precedence. Without such a file the command
+    line is returned as it is, and the run's own checks say what is missing.
+    """
+    resumes = [arg.split("=", 1)[1] for arg in arguments if _override_key(arg) == "resume" and "=" in arg]
+    if not resumes or resumes[-1] in ("", "auto", "null", "None"):
+        return list(arguments)
+    stored = Path(resumes[-1]).expanduser() / ".hydra" / "overrides.yaml"
+    if not stored.is_file():
+        return list(arguments)
+    try:
+        previous = OmegaConf.to_container(OmegaConf.load(stored))
+    except (OSError, ValueError, yaml.YAMLError) as error:
+        previous = None
+        print(f"{stored} is unreadable ({error}); resuming with the command line's options only.", file=sys.stderr)
+    if not isinstance(previous, list):
+        return list(arguments)
+    given = {_override_key(arg) for arg in arguments if "=" in arg}
+    restored = [str(arg) for arg in previous if "=" in str(arg) and _override_key(str(arg)) not in given]
+    return restored + list(arguments)
 
 
 def task_difficulty(name: str) -> str:

@@ -49,3 +49,19 @@ def test_unknown_names_fail_at_once_listing_valid_ones(override, group):
     assert f"Available options in '{group}'" in result.stderr
     expected = {"task": "walker_walk", "agent": "drqv2", "obs": "pixels"}[group]
     assert expected in result.stderr
+
+
+def test_resume_restores_the_runs_options_and_the_command_line_wins(tmp_path, capsys):
+    from pixel_b2pd.config import with_resumed_options
+
+    (tmp_path / ".hydra").mkdir()
+    (tmp_path / ".hydra" / "overrides.yaml").write_text(
+        "- task=toy\n- obs=state\n- seed=2\n- +agent.extra=1\n- num_train_frames=1000\n")
+    line = ["num_train_frames=5000", f"resume={tmp_path}", "agent.extra=3"]
+    assert with_resumed_options(line) == ["task=toy", "obs=state", "seed=2", *line]
+    assert with_resumed_options(["resume=auto", "seed=4"]) == ["resume=auto", "seed=4"]
+    assert with_resumed_options(["seed=4"]) == ["seed=4"]
+    assert with_resumed_options([f"resume={tmp_path / 'elsewhere'}"]) == [f"resume={tmp_path / 'elsewhere'}"]
+    (tmp_path / ".hydra" / "overrides.yaml").write_text("- task=toy\n  - : [\n")
+    assert with_resumed_options([f"resume={tmp_path}"]) == [f"resume={tmp_path}"]
+    assert "unreadable" in capsys.readouterr().err

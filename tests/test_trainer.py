@@ -4,8 +4,9 @@ import csv
 
 import imageio.v3 as iio
 import pytest
+from omegaconf import OmegaConf
 
-from conftest import TINY, read_csv, run_train, state_workspace
+from conftest import STATE_TINY, TINY, read_csv, run_train, state_workspace
 
 TIMING = {"fps", "total_time", "eval_time"}
 
@@ -111,3 +112,12 @@ def test_a_run_closes_its_environments_whether_it_finishes_or_fails(tmp_path, fa
     else:
         workspace.train()
     assert sorted(closed) == ["eval_env", "train_env"]
+
+
+def test_resume_alone_continues_the_run_with_the_options_it_was_started_with(tmp_path):
+    run_train(tmp_path, *STATE_TINY)
+    result = run_train(tmp_path, f"resume={tmp_path}", "num_train_frames=150")
+    assert "changed options: num_train_frames: 90 -> 150" in result.stdout
+    config = OmegaConf.load(tmp_path / "config.yaml")
+    assert (config.task.name, config.obs.type, config.batch_size) == ("cartpole_swingup", "state", 8)
+    assert [int(r["frame"]) for r in read_csv(tmp_path / "eval.csv")] == [0, 60, 120]
