@@ -11,6 +11,7 @@ bench:
   replay_fill: 0        # then grow the replay to this many agent steps (repeating the seed phase's episodes)
   warmup_updates: 2     # untimed, so that one-off allocations are not counted
   updates: 20           # timed agent.update calls (>= 20 for the mean and median)
+  flop_updates: 2       # then count the FLOPs of this many updates (update_gflop; 0: skip, null field)
   train_steps: 40       # timed agent steps of the full loop: act, update every update_every_steps, env step, store
   eval_episodes: 1      # timed evaluation episodes (deterministic policy)
   video: false          # also time one evaluation episode that records a video, and its encoding

@@ -24,6 +24,7 @@ STATE = ("task=cartpole_swingup", "obs=state", "agent=sac", "agent.hidden_dim=32
          "max_episode_frames=30", "replay_capacity=500", "torch_threads=1", "bench.seed_frames=60",
          "bench.updates=2", "bench.warmup_updates=1", "bench.train_steps=4", "bench.eval_episodes=1")
 MEASUREMENTS = ("seed_fps", "train_fps", "train_steps_per_s", "update_ms_mean", "update_ms_median", "sample_ms",
+                "update_gflop",
                 "eval_s_per_episode", "eval_act_ms", "eval_env_ms", "peak_rss_mb", "replay_bytes_per_step",
                 "replay_mb")
 
@@ -47,10 +48,24 @@ def test_a_state_measurement_has_every_field(tmp_path):
 
 
 def test_phases_sized_zero_are_skipped_and_reported_as_null(tmp_path):
-    line = measure(bench_config(*STATE, "bench.train_steps=0", "bench.eval_episodes=0"), tmp_path)
-    for name in ("train_fps", "train_steps_per_s", "eval_s_per_episode", "eval_act_ms", "eval_env_ms"):
+    line = measure(bench_config(*STATE, "bench.train_steps=0", "bench.eval_episodes=0", "bench.flop_updates=0"),
+                   tmp_path)
+    for name in ("train_fps", "train_steps_per_s", "eval_s_per_episode", "eval_act_ms", "eval_env_ms", "update_gflop"):
         assert line[name] is None, name
     assert line["update_ms_median"] > 0 and line["seed_fps"] > 0
+
+
+def test_flops_count_what_b2pd_adds_and_scale_with_the_batch(tmp_path):
+    counts = {}
+    for agent, batch in (("sac", 8), ("b2pd_sac", 8), ("sac", 16)):
+        overrides = [o for o in STATE if not o.startswith(("agent=", "batch_size="))]
+        counts[agent, batch] = measure(bench_config(*overrides, f"agent={agent}", f"batch_size={batch}",
+                                                    "bench.train_steps=0", "bench.eval_episodes=0"),
+                                       tmp_path / f"{agent}{batch}")["update_gflop"]
+    # B2PD trains a prior and scores H = 10 candidates per state: several times SAC's products.
+    assert counts["b2pd_sac", 8] > 2 * counts["sac", 8]
+    # Every product of an update has the batch as a dimension.
+    assert counts["sac", 16] == pytest.approx(2 * counts["sac", 8], rel=1e-6)
 
 
 def test_a_pixel_measurement_in_bf16_with_a_video(tmp_path):

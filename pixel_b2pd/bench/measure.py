@@ -8,6 +8,9 @@ Phases, in order, each timed on its own (``bench.*`` in cfgs/bench.yaml sets the
    at that fill without simulating it (``replay_steps``, ``replay_mb``);
 3. updates: ``bench.warmup_updates`` untimed, then ``bench.updates`` timed, each on a fresh replay
    batch: ``update_ms_*`` is ``agent.update`` alone, ``sample_ms`` the batch's sampling and transfer;
+   then ``bench.flop_updates`` more updates under ``torch.utils.flop_counter``: ``update_gflop``, the
+   floating-point operations of matrix products and convolutions per update (averaged over consecutive
+   updates, so that an actor updated every other step counts at its rate);
 4. the training loop: ``bench.train_steps`` agent steps of act, update every ``update_every_steps``,
    env step and store (``train_fps`` in frames, ``train_steps_per_s`` in agent steps);
 5. evaluation: ``bench.eval_episodes`` episodes of the deterministic policy (``eval_s_per_episode``),
@@ -35,6 +38,7 @@ import numpy as np
 import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
+from torch.utils.flop_counter import FlopCounterMode
 
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.config import CONFIG_DIR, install
@@ -157,6 +161,13 @@ def measure(cfg: DictConfig, run_dir: Path) -> dict:
             sample_seconds.append(sampled - start)
             update_seconds.append(time.perf_counter() - sampled)
 
+    update_gflop = None
+    if bench.flop_updates:
+        with FlopCounterMode(display=False) as counter:
+            for _ in range(bench.flop_updates):
+                agent.update(Batch.from_numpy(replay.sample(cfg.batch_size), device), workspace.global_step)
+        update_gflop = counter.get_total_flops() / bench.flop_updates / 1e9
+
     train_seconds = loop.run(bench.train_steps, update=True)
 
     eval_seconds = act_seconds = env_seconds = None
@@ -190,6 +201,7 @@ def measure(cfg: DictConfig, run_dir: Path) -> dict:
         "update_ms_median": 1000 * statistics.median(update_seconds) if update_seconds else None,
         "updates_timed": len(update_seconds),
         "sample_ms": _ms(sample_seconds),
+        "update_gflop": update_gflop,
         "eval_s_per_episode": eval_seconds,
         "eval_act_ms": _ms(act_seconds),
         "eval_env_ms": _ms(env_seconds),
