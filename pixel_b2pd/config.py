@@ -1,4 +1,7 @@
-"""Configuration glue: the ``tuned`` and ``run_dir`` resolvers, DMC tasks without a yaml file, a resumed run's options, and the agent factory."""
+"""Configuration glue: the ``tuned`` and ``run_dir`` resolvers, DMC tasks without a yaml file, and the agent factory.
+
+:func:`with_resumed_options` puts a resumed run's own options back on the command line.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +16,7 @@ import yaml
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
-from pixel_b2pd.launch import sweep_variant
+from pixel_b2pd.launch import override_key, sweep_variant
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "cfgs"
 
@@ -75,10 +78,6 @@ def run_dir(default: str, *, _root_: DictConfig) -> str:
     return str(resume) if resume and resume != "auto" else default
 
 
-def _override_key(argument: str) -> str:
-    return argument.split("=", 1)[0].lstrip("+~")
-
-
 def with_resumed_options(arguments: list[str]) -> list[str]:
     """The command line, preceded by the options of the run that its ``resume=<run dir>`` continues.
 
@@ -89,7 +88,7 @@ def with_resumed_options(arguments: list[str]) -> list[str]:
     ``num_train_frames``) takes precedence. Without such a file the command
     line is returned as it is, and the run's own checks say what is missing.
     """
-    resumes = [arg.split("=", 1)[1] for arg in arguments if _override_key(arg) == "resume" and "=" in arg]
+    resumes = [arg.split("=", 1)[1] for arg in arguments if override_key(arg) == "resume" and "=" in arg]
     if not resumes or resumes[-1] in ("", "auto", "null", "None"):
         return list(arguments)
     stored = Path(resumes[-1]).expanduser() / ".hydra" / "overrides.yaml"
@@ -102,8 +101,8 @@ def with_resumed_options(arguments: list[str]) -> list[str]:
         print(f"{stored} is unreadable ({error}); resuming with the command line's options only.", file=sys.stderr)
     if not isinstance(previous, list):
         return list(arguments)
-    given = {_override_key(arg) for arg in arguments if "=" in arg}
-    restored = [str(arg) for arg in previous if "=" in str(arg) and _override_key(str(arg)) not in given]
+    given = {override_key(arg) for arg in arguments if "=" in arg}
+    restored = [str(arg) for arg in previous if "=" in str(arg) and override_key(str(arg)) not in given]
     return restored + list(arguments)
 
 

@@ -28,7 +28,8 @@ def launcher_config() -> dict | None:
     return OmegaConf.to_container(HydraConfig.get().launcher, resolve=True)
 
 
-def _option(override: str) -> str:
+def override_key(override: str) -> str:
+    """The key a command-line override sets: ``agent.lr`` for ``agent.lr=1``, ``+agent.lr=1`` or ``~agent.lr``."""
     return override.split("=", 1)[0].lstrip("+~")
 
 
@@ -45,11 +46,11 @@ def sweep_variant(*, _root_: DictConfig) -> str:
         sweep_overrides = OmegaConf.load(Path(hydra_cfg.sweep.dir) / "multirun.yaml").hydra.overrides.task
     except FileNotFoundError:
         return ""
-    swept = {_option(str(o.input_line)) for o in OverridesParser.create().parse_overrides(list(sweep_overrides))
+    swept = {override_key(str(o.input_line)) for o in OverridesParser.create().parse_overrides(list(sweep_overrides))
              if o.is_sweep_override()}
     excluded = set(hydra_cfg.job.config.override_dirname.exclude_keys)
     return "".join(f",{override}" for override in hydra_cfg.overrides.task
-                   if _option(override) in swept - excluded)
+                   if override_key(override) in swept - excluded)
 
 
 def job_variant() -> list[str]:
@@ -64,7 +65,7 @@ def job_variant() -> list[str]:
         return []
     hydra_cfg = HydraConfig.get()
     excluded = set(hydra_cfg.job.config.override_dirname.exclude_keys)
-    return [override for override in hydra_cfg.overrides.task if _option(override) not in excluded]
+    return [override for override in hydra_cfg.overrides.task if override_key(override) not in excluded]
 
 
 def torch_threads_for(setting: int | str, launcher: dict | None, cores: int) -> int | None:
