@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import itertools
+
 import torch
 import torch.nn as nn
+import torch.nn.functional as F
 
 
 def weight_init(module: nn.Module) -> None:
@@ -52,16 +55,19 @@ class StackedMLP(nn.Module):
 
     A twin critic's two Q heads as one module: the same parameters as ``num``
     separate :func:`mlp`\ s (member ``i``'s layer ``k`` is ``weights[k][i]``,
-    ``(out, in)`` as in ``nn.Linear``) and, through :func:`weight_init`, the same
-    initialisation drawn in the same order (member by member), but a third of
-    the kernel launches and Python calls per pass.
+    the transpose of ``nn.Linear``'s ``(out, in)`` weight) and, through
+    :func:`weight_init`, the same initialisation drawn in the same order (member
+    by member), but a third of the kernel launches and Python calls per pass.
+    Weights are stored ``(in, out)`` so that the matmul reads the parameter
+    itself: autocast then casts it once per update, not once per use, and its
+    gradient needs no transposed copy.
     """
 
     def __init__(self, num: int, input_dim: int, hidden_dim: int, output_dim: int, depth: int = 2):
         super().__init__()
         dims = [input_dim, *[hidden_dim] * depth, output_dim]
         self.num = num
-        self.weights = nn.ParameterList(nn.Parameter(torch.empty(num, out, inp)) for inp, out in zip(dims, dims[1:]))
+        self.weights = nn.ParameterList(nn.Parameter(torch.empty(num, inp, out)) for inp, out in zip(dims, dims[1:]))
         self.biases = nn.ParameterList(nn.Parameter(torch.zeros(num, 1, out)) for out in dims[1:])
         self.reset_parameters()
 
@@ -69,7 +75,7 @@ class StackedMLP(nn.Module):
     def reset_parameters(self) -> None:
         for member in range(self.num):
             for weight, bias in zip(self.weights, self.biases):
-                nn.init.orthogonal_(weight[member])
+                weight[member].copy_(nn.init.orthogonal_(weight.new_empty(weight.shape[2], weight.shape[1])).T)
                 bias[member].zero_()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -77,7 +83,7 @@ class StackedMLP(nn.Module):
         h = x.unsqueeze(0).expand(self.num, *x.shape)
         last = len(self.weights) - 1
         for k, (weight, bias) in enumerate(zip(self.weights, self.biases)):
-            h = torch.baddbmm(bias, h, weight.transpose(1, 2))
+            h = torch.baddbmm(bias, h, weight)
             if k < last:
                 h = torch.relu(h)
         return h
@@ -90,7 +96,7 @@ class ConvEncoder(nn.Module):
     ``init`` is ``orthogonal`` (DrQ-v2) or ``delta_orthogonal`` (RAD).
     ``channels_last`` keeps weights and activations in NHWC memory order, which
     oneDNN's and cuDNN's fastest convolutions use; the features are flattened
-    in the usual (C, H, W) order either way.
+    in (H, W, C) order either way.
     """
 
     def __init__(self, obs_shape: tuple[int, ...], num_layers: int = 4, num_filters: int = 32,
@@ -112,10 +118,25 @@ class ConvEncoder(nn.Module):
         self.convnet.to(memory_format=self.memory_format)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        # A float copy in the convolutions' memory order, normalised in place (two passes fewer than obs / 255 - shift).
-        pixels = obs.to(torch.float32, memory_format=self.memory_format, copy=True)
-        h = self.convnet(pixels.div_(255.0).sub_(self.shift))
-        return h.flatten(1)
+        first = self.convnet[0]
+        # The pixels are cast once, to the dtype the convolutions run in (integers up to 255 are exact in
+        # bfloat16), and x / 255 - shift is folded into the first convolution: it has no padding, so
+        # conv(x / 255 - s; W, b) = conv(x; W / 255, b - s * sum(W)), without two passes over the batch.
+        pixels = obs.to(compute_dtype(obs.device), memory_format=self.memory_format)
+        bias = first.bias - self.shift * first.weight.sum(dim=(1, 2, 3))
+        h = F.conv2d(pixels, first.weight / 255.0, bias, stride=first.stride)
+        for layer in itertools.islice(self.convnet, 1, None):
+            h = layer(h)
+        # (H, W, C) order: a view of channels-last activations, where (C, H, W) would be a copy forward and
+        # backward. The trunk's initialisation is invariant to the order of its inputs.
+        return h.permute(0, 2, 3, 1).flatten(1)
+
+
+def compute_dtype(device: torch.device) -> torch.dtype:
+    """The dtype convolutions run in on ``device`` here: autocast's when it is on, else float32."""
+    if torch.is_autocast_enabled(device.type):
+        return torch.get_autocast_dtype(device.type)
+    return torch.float32
 
 
 class IdentityEncoder(nn.Module):

@@ -21,7 +21,9 @@ import torch
 from pixel_b2pd.errors import ConfigError, SnapshotError
 from pixel_b2pd.files import atomic_write
 
-FORMAT_VERSION = 2
+# 3: the conv encoder's features are flattened in (H, W, C) order (a trunk trained on format 2's would misread
+# them) and the critic's stacked head weights are stored (in, out).
+FORMAT_VERSION = 3
 SNAPSHOT_NAME = "snapshot.pt"
 LOG_NAMES = ("train.csv", "eval.csv")
 REQUIRED = ("identity", "counters", "agent", "replay", "rng", "config")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import random
 import re
 from typing import Iterator
@@ -62,6 +63,12 @@ class Schedule:
     def _interpolate(init: float, final: float, duration: float, step: float) -> float:
         mix = float(np.clip(step / duration, 0.0, 1.0))
         return (1.0 - mix) * init + mix * final
+
+
+def huge_pages() -> bool:
+    """Whether PyTorch's CPU allocator backs large tensors with transparent huge pages here (pixel_b2pd/__init__.py)."""
+    value = os.environ.get("THP_MEM_ALLOC_ENABLE", "0").strip()
+    return value.lstrip("-").isdigit() and int(value) != 0
 
 
 def set_seed_everywhere(seed: int) -> None:

@@ -44,6 +44,7 @@ def test_a_state_measurement_has_every_field(tmp_path):
     assert line["updates_timed"] == 2
     assert line["replay_steps"] >= 200
     assert line["video_eval_s_per_episode"] is None and line["video_encode_s"] is None
+    assert line["huge_pages"] is True, "importing pixel_b2pd turns them on"
     json.dumps(line)
 
 

@@ -1,7 +1,11 @@
+import os
+import subprocess
+import sys
+
 import pytest
 import torch
 
-from pixel_b2pd.utils import Schedule, frozen, soft_update
+from pixel_b2pd.utils import Schedule, frozen, huge_pages, soft_update
 
 
 def test_constant_and_linear_schedules():
@@ -41,3 +45,19 @@ def test_frozen_blocks_parameter_gradients_but_not_input_gradients():
         net(x).sum().backward()
     assert net.weight.grad is None and x.grad is not None
     assert net.weight.requires_grad
+
+
+@pytest.mark.parametrize("given, expected", [(None, "1"), ("0", "0"), ("1", "1")])
+def test_importing_the_package_turns_huge_pages_on_unless_the_environment_says_otherwise(given, expected):
+    env = {name: value for name, value in os.environ.items() if name != "THP_MEM_ALLOC_ENABLE"}
+    if given is not None:
+        env["THP_MEM_ALLOC_ENABLE"] = given
+    code = "import os, pixel_b2pd, torch; print(os.environ['THP_MEM_ALLOC_ENABLE'])"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    assert out.strip() == expected
+
+
+@pytest.mark.parametrize("value, expected", [("1", True), ("2", True), ("0", False), ("", False), ("yes", False)])
+def test_huge_pages_reads_the_variable_as_pytorch_does(monkeypatch, value, expected):
+    monkeypatch.setenv("THP_MEM_ALLOC_ENABLE", value)
+    assert huge_pages() is expected

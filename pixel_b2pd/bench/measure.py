@@ -19,7 +19,8 @@ Phases, in order, each timed on its own (``bench.*`` in cfgs/bench.yaml sets the
    (``video_eval_s_per_episode``; ``video_encode_s``: the encoder thread's time for its file).
 
 The line also names the configuration (task, agent, obs, device, precision, ...), the peak resident
-memory of the process (``peak_rss_mb``) and the replay's bytes per agent step.
+memory of the process (``peak_rss_mb``), the replay's bytes per agent step and whether PyTorch's CPU
+allocator used transparent huge pages (``huge_pages``; pixel_b2pd/__init__.py).
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from torch.utils.flop_counter import FlopCounterMode
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.config import CONFIG_DIR, install
 from pixel_b2pd.replay import ReplayBuffer
+from pixel_b2pd.utils import huge_pages
 
 # The fields that say which configuration a line measured; the rest are measurements.
 CONFIG_FIELDS = ("task", "agent", "obs", "device", "device_name", "torch_threads", "precision", "channels_last",
@@ -210,6 +212,7 @@ def measure(cfg: DictConfig, run_dir: Path) -> dict:
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "replay_bytes_per_step": replay.bytes_per_step,
         "replay_mb": replay.nbytes / 2**20,
+        "huge_pages": huge_pages(),
         "torch": torch.__version__, "numpy": np.__version__,
         "tag": bench.tag,
     }
