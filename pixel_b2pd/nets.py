@@ -59,7 +59,7 @@ class StackedMLP(nn.Module):
     :func:`weight_init`, the same initialisation drawn in the same order (member
     by member), but a third of the kernel launches and Python calls per pass.
     Weights are stored ``(in, out)`` so that the matmul reads the parameter
-    itself: autocast then casts it once per update, not once per use, and its
+    itself: autocast then casts it once between optimiser steps, not once per use, and its
     gradient needs no transposed copy.
     """
 

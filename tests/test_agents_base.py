@@ -74,6 +74,42 @@ def test_adam_implementations_take_the_same_steps(agent):
             assert torch.allclose(a, b, atol=1e-6), impl
 
 
+@pytest.mark.parametrize("agent", AGENTS)
+def test_passes_after_an_optimiser_step_read_the_stepped_weights_under_bf16(agent, monkeypatch):
+    """Autocast keeps its bf16 copies of parameters for its whole region, which spans the update's steps.
+
+    The actor's loss must read the stepped critic's trunk, and B2PD's anchors the stepped prior: both are
+    recomputed after the update (neither network changes after its own step) in a fresh autocast region.
+    """
+    model = build(agent, "pixels", "precision=bf16")
+    seen = {}
+    update_actor, select_anchors = model.update_actor, model.b2pd and model.b2pd.select_anchors
+
+    def record_actor(features, step, critic_embedding=None):
+        seen["actor"] = features, critic_embedding
+        return update_actor(features, step, critic_embedding)
+
+    def record_anchors(features, critic_target):
+        seen["anchors"] = features, model.b2pd.generator.get_state()
+        anchors = select_anchors(features, critic_target)
+        seen["candidates"] = anchors.candidates
+        return anchors
+
+    monkeypatch.setattr(model, "update_actor", record_actor)
+    if model.b2pd is not None:
+        monkeypatch.setattr(model.b2pd, "select_anchors", record_anchors)
+    step = max(model.num_expl_steps, 1) + 10
+    for _ in range(model.actor_update_every):
+        model.update(batch_for("pixels"), step)
+    features, critic_embedding = seen["actor"]
+    with torch.no_grad(), model.autocast():
+        assert torch.equal(critic_embedding, model.critic.embed(features))
+        if model.b2pd is not None:
+            features, generator_state = seen["anchors"]
+            model.b2pd.generator.set_state(generator_state)
+            assert torch.equal(seen["candidates"], select_anchors(features, model.critic_target).candidates)
+
+
 def test_unknown_precision_or_adam_implementation_is_refused():
     with pytest.raises(InstantiationException, match="precision must be one of fp32, bf16"):
         build("sac", "state", "precision=fp16")

@@ -284,6 +284,9 @@ class ActorCriticAgent(nn.Module):
         loss.backward()
         for optimizer in optimizers:
             optimizer.step()
+        # Autocast keeps the bf16 copy of each parameter it has cast until the update's autocast region ends, and
+        # the step has just changed them in place: later passes of this update must read the stepped weights.
+        torch.clear_autocast_cache()
 
     def update_critic(self, features: torch.Tensor, batch: Batch, next_features: torch.Tensor, step: int,
                       target_next_features: torch.Tensor | None = None) -> dict:

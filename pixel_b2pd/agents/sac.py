@@ -61,9 +61,7 @@ class SACAgent(ActorCriticAgent):
     def after_actor_step(self, actor_step: ActorStep) -> dict[str, float]:
         """J(alpha) = E[alpha * (-log pi(a|s) - target_entropy)] (Haarnoja et al. 2018b, eq. 18)."""
         alpha_loss = (self.alpha * (-actor_step.log_prob - self.target_entropy).detach()).mean()
-        self.alpha_opt.zero_grad(set_to_none=True)
-        alpha_loss.backward()
-        self.alpha_opt.step()
+        self._step([self.alpha_opt], alpha_loss)
         return {"alpha_loss": alpha_loss.detach(), "alpha": self.alpha.detach()}
 
     def optimizers(self) -> dict[str, torch.optim.Optimizer]:
