@@ -2,7 +2,9 @@
 
 Every action lives in [-1, 1]. ``std`` is the per-dimension standard deviation
 the actor predicts (pre-tanh for the squashed Gaussian), which B2PD's SDA noise
-schedule reads.
+schedule reads. ``loc`` and ``scale`` are the Gaussian the policy is built on
+(pre-tanh for the squashed one) and ``to_gaussian`` maps an action into that
+Gaussian's space, for B2PD's Gaussian distillation readings.
 """
 
 from __future__ import annotations
@@ -28,6 +30,10 @@ class TruncatedNormal(pyd.Normal):
     @property
     def std(self) -> torch.Tensor:
         return self.scale
+
+    def to_gaussian(self, action: torch.Tensor) -> torch.Tensor:
+        """The Gaussian lives in action space: the action itself."""
+        return action
 
     def _clamp(self, x: torch.Tensor) -> torch.Tensor:
         clamped = torch.clamp(x, self.low + self.eps, self.high - self.eps)
@@ -64,6 +70,19 @@ class SquashedNormal:
     def std(self) -> torch.Tensor:
         return self.base.scale
 
+    @property
+    def loc(self) -> torch.Tensor:
+        return self.base.loc
+
+    @property
+    def scale(self) -> torch.Tensor:
+        return self.base.scale
+
+    @staticmethod
+    def to_gaussian(action: torch.Tensor) -> torch.Tensor:
+        """atanh(action), the action clipped inside (-1, 1) first."""
+        return torch.atanh(action.clamp(-1.0 + ACTION_EPS, 1.0 - ACTION_EPS))
+
     def sample(self, clip: float | None = None) -> torch.Tensor:
         """A reparameterised sample; ``clip`` bounds the pre-tanh noise, in standard deviations' units of ``std``."""
         noise = torch.randn_like(self.base.loc) * self.base.scale
@@ -85,10 +104,7 @@ class SquashedNormal:
         The pre-tanh value of the latest sample is reused when ``action`` is that
         sample; any other action is clipped inside (-1, 1) before ``atanh``.
         """
-        if action is self._last_action:
-            pre_tanh = self._last_pre_tanh
-        else:
-            pre_tanh = torch.atanh(action.clamp(-1.0 + ACTION_EPS, 1.0 - ACTION_EPS))
+        pre_tanh = self._last_pre_tanh if action is self._last_action else self.to_gaussian(action)
         log_prob = self.base.log_prob(pre_tanh) - self._log_det_jacobian(pre_tanh)
         return log_prob.sum(-1, keepdim=True)
 

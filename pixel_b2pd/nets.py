@@ -60,13 +60,16 @@ class StackedMLP(nn.Module):
     by member), but a third of the kernel launches and Python calls per pass.
     Weights are stored ``(in, out)`` so that the matmul reads the parameter
     itself: autocast then casts it once between optimiser steps, not once per use, and its
-    gradient needs no transposed copy.
+    gradient needs no transposed copy. ``float_output`` computes the last layer
+    in float32 under autocast: a bf16 output has a spacing of 2.0 at 300.
     """
 
-    def __init__(self, num: int, input_dim: int, hidden_dim: int, output_dim: int, depth: int = 2):
+    def __init__(self, num: int, input_dim: int, hidden_dim: int, output_dim: int, depth: int = 2,
+                 float_output: bool = False):
         super().__init__()
         dims = [input_dim, *[hidden_dim] * depth, output_dim]
         self.num = num
+        self.float_output = float_output
         self.weights = nn.ParameterList(nn.Parameter(torch.empty(num, inp, out)) for inp, out in zip(dims, dims[1:]))
         self.biases = nn.ParameterList(nn.Parameter(torch.zeros(num, 1, out)) for out in dims[1:])
         self.reset_parameters()
@@ -83,6 +86,9 @@ class StackedMLP(nn.Module):
         h = x.unsqueeze(0).expand(self.num, *x.shape)
         last = len(self.weights) - 1
         for k, (weight, bias) in enumerate(zip(self.weights, self.biases)):
+            if k == last and self.float_output:
+                with torch.autocast(h.device.type, enabled=False):
+                    return torch.baddbmm(bias, h.float(), weight)
             h = torch.baddbmm(bias, h, weight)
             if k < last:
                 h = torch.relu(h)
@@ -210,7 +216,8 @@ class TwinCritic(nn.Module):
                  trunk_tanh: bool = True):
         super().__init__()
         self.trunk = Trunk(repr_dim, feature_dim, trunk_tanh)
-        self.q_heads = StackedMLP(2, self.trunk.output_dim + action_dim, hidden_dim, 1)
+        # The output layer in float32: bf16 would round Q ~ 300, and so every TD target, to a spacing of 2.0.
+        self.q_heads = StackedMLP(2, self.trunk.output_dim + action_dim, hidden_dim, 1, float_output=True)
         self.apply(weight_init)
 
     def embed(self, features: torch.Tensor) -> torch.Tensor:

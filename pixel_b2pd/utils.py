@@ -104,6 +104,11 @@ def soft_update(net: nn.Module, target: nn.Module, tau: float) -> None:
         torch._foreach_lerp_(target_params, net_params, tau)
 
 
+def full_precision(device: torch.device) -> contextlib.AbstractContextManager:
+    """A region where autocast is off: what runs inside computes in the dtype of its inputs (float32)."""
+    return torch.autocast(device.type, enabled=False)
+
+
 @contextlib.contextmanager
 def frozen(*modules: nn.Module) -> Iterator[None]:
     """Let gradients flow through ``modules`` without computing gradients for their parameters."""

@@ -6,7 +6,7 @@ import pytest
 import torch
 import torch.nn as nn
 
-from pixel_b2pd.agents.b2pd import B2PD, distillation_weight, sda_tau
+from pixel_b2pd.agents.b2pd import B2PD, DISTILLS, divergence, distillation_weight, gaussian_kl, min_q_fp32, sda_tau
 from pixel_b2pd.distributions import SquashedNormal, TruncatedNormal
 from pixel_b2pd.nets import TwinCritic
 
@@ -16,7 +16,7 @@ REPR, ACTIONS = 5, 2
 def make_b2pd(**overrides) -> B2PD:
     torch.manual_seed(0)
     kwargs = dict(repr_dim=REPR, action_dim=ACTIONS, device=torch.device("cpu"), feature_dim=None, hidden_dim=16,
-                  seed=3)
+                  lr=1e-3, distill="mse", seed=3)
     kwargs.update(overrides)
     return B2PD(**kwargs)
 
@@ -107,36 +107,81 @@ def test_q_guided_term_trains_the_decoder_not_the_critic():
     assert not torch.allclose(grads[0.0], grads[1.0]), "the Q term changes the decoder's gradient"
 
 
+def test_kl_reduction_mean_averages_the_prior_kl_over_latent_dimensions():
+    features, action = torch.randn(6, REPR), torch.rand(6, ACTIONS) * 2 - 1
+    critic = QuadraticCritic(torch.tensor([0.2, -0.4]))
+    summed, m = make_b2pd(xi=0.0, kl_weight=0.5).prior_loss(features, action, critic)
+    averaged, m_mean = make_b2pd(xi=0.0, kl_weight=0.5, kl_reduction="mean").prior_loss(features, action, critic)
+    latent_dim = 2 * ACTIONS
+    assert float(m_mean["prior_kl"]) == pytest.approx(float(m["prior_kl"])), "prior_kl logs the sum either way"
+    assert summed.item() == pytest.approx(float(m["prior_recon"] + 0.5 * m["prior_kl"]), rel=1e-5)
+    assert averaged.item() == pytest.approx(float(m["prior_recon"] + 0.5 * m["prior_kl"] / latent_dim), rel=1e-5)
+
+
 def test_q_normalize_divides_the_q_term_by_mean_abs_q():
     features, action = torch.randn(6, REPR), torch.zeros(6, ACTIONS)
     critic = QuadraticCritic(torch.tensor([0.9, 0.9]), offset=0.0)
     plain, m = make_b2pd(xi=1.0).prior_loss(features, action, critic)
     normalised, _ = make_b2pd(xi=1.0, q_normalize=True).prior_loss(features, action, critic)
+    m = {name: float(value) for name, value in m.items()}
     elbo = m["prior_recon"] + m["prior_kl"]
     assert plain.item() == pytest.approx(elbo - m["prior_q"], rel=1e-5)
     assert normalised.item() == pytest.approx(elbo - math.copysign(1.0, m["prior_q"]), rel=1e-5)
 
 
-def test_anchor_is_the_argmax_of_the_target_critic_over_clipped_prior_candidates():
-    b2pd = make_b2pd(num_candidates=10)
+def spy_latents(b2pd: B2PD) -> list:
     latents = []
     decode = b2pd.prior.decode
     b2pd.prior.decode = lambda embedding, latent: latents.append(latent) or decode(embedding, latent)
+    return latents
+
+
+def test_anchor_is_the_argmax_of_the_target_critic_over_clipped_prior_candidates():
+    b2pd = make_b2pd(num_candidates=10, latent_clip=0.5)
+    latents = spy_latents(b2pd)
     target = torch.tensor([0.3, -0.6])
     critic_target = QuadraticCritic(target)
     anchors = b2pd.select_anchors(torch.randn(7, REPR), critic_target)
-    assert len(latents) == 1 and latents[0].shape == (70, 2 * ACTIONS), "one batched pass for all H*B"
-    assert latents[0].abs().max() <= 0.5
+    # One batched pass for all H*B candidates and, for the diagnostics, each state's z = 0.
+    assert len(latents) == 1 and latents[0].shape == (77, 2 * ACTIONS)
+    per_state = latents[0].view(7, 11, 2 * ACTIONS)
+    assert per_state[:, :10].abs().max() <= 0.5 and torch.all(per_state[:, 10] == 0)
     assert anchors.candidates.shape == (7, 10, ACTIONS) and anchors.action.shape == (7, ACTIONS)
     distance = ((anchors.candidates - target) ** 2).sum(-1)
     expected = anchors.candidates[torch.arange(7), distance.argmin(1)]
     assert torch.equal(anchors.action, expected)
 
 
+def test_unclipped_latents_are_standard_normal():
+    b2pd = make_b2pd(num_candidates=500, latent_clip=None)
+    latents = spy_latents(b2pd)
+    b2pd.select_anchors(torch.randn(4, REPR), QuadraticCritic(torch.zeros(ACTIONS)))
+    drawn = latents[0].view(4, 501, -1)[:, :500]
+    assert drawn.abs().max() > 2.0
+    assert drawn.std().item() == pytest.approx(1.0, rel=0.05)
+
+
+def test_anchor_diagnostics_measure_the_candidates_spread_and_the_gain_over_z0():
+    b2pd = make_b2pd(num_candidates=5)
+    anchors = b2pd.select_anchors(torch.randn(64, REPR), QuadraticCritic(torch.tensor([0.1, 0.2])))
+    metrics = {name: float(value) for name, value in anchors.metrics().items()}
+    assert metrics["candidate_action_std"] == pytest.approx(anchors.candidates.std(dim=1).mean().item())
+    assert metrics["candidate_q_std"] == pytest.approx(anchors.scores.std(dim=1).mean().item())
+    gain = (anchors.scores.max(1).values > anchors.mode_score).float().mean().item()
+    assert metrics["anchor_beats_mode_frac"] == pytest.approx(gain)
+    # The z = 0 action is the decoder's at a zero latent, scored by the same critic.
+    mode = b2pd.prior.decode(b2pd.prior.trunk(torch.zeros(1, REPR)), torch.zeros(1, 2 * ACTIONS))
+    copies = make_b2pd(num_candidates=3)
+    copies.prior.decode = lambda embedding, latent: mode.expand(latent.shape[0], -1)
+    same = copies.select_anchors(torch.randn(8, REPR), QuadraticCritic(torch.tensor([0.1, 0.2]))).metrics()
+    assert float(same["candidate_action_std"]) == 0 and float(same["anchor_beats_mode_frac"]) == 0
+
+
 def test_noisy_prior_study_widens_the_candidate_set():
     b2pd = make_b2pd(num_candidates=4, prior_state_noise=0.3, prior_action_noise=0.1)
     anchors = b2pd.select_anchors(torch.randn(3, REPR), QuadraticCritic(torch.zeros(ACTIONS)))
     assert anchors.candidates.shape == (3, 16, ACTIONS)   # (clean + noisy state) x (clean + noisy action)
+    assert anchors.scores.shape == (3, 16) and anchors.mode_score.shape == (3,)
     assert anchors.candidates.abs().max() <= 1.0
 
 
@@ -148,18 +193,21 @@ def test_zeta_is_rectified_and_normalised_by_its_batch_mean():
     assert torch.allclose(zeta, 0.5 * advantage / (0.75 + 1e-6))
     assert not zeta.requires_grad
     assert torch.all(distillation_weight(policy_q, anchor_q + 5, 1.0, 1e-6) == 0)
+    positive = distillation_weight(anchor_q, policy_q, eta=0.5, c=1e-6, norm="positive")
+    assert torch.allclose(positive, 0.5 * advantage / (1.5 + 1e-6)), "the mean over the two positive states"
+    assert torch.all(distillation_weight(policy_q, anchor_q + 5, 1.0, 1e-6, norm="positive") == 0)
 
 
-@pytest.mark.parametrize("distill, make_dist", [
-    ("kl", lambda mean: SquashedNormal(mean, torch.full_like(mean, 0.5))),
-    ("mse", lambda mean: TruncatedNormal(torch.tanh(mean), torch.full_like(mean, 0.2))),
-    ("kl", lambda mean: TruncatedNormal(torch.tanh(mean), torch.full_like(mean, 0.2))),
-])
+SQUASHED = lambda mean: SquashedNormal(mean, torch.full_like(mean, 0.5))  # noqa: E731
+TRUNCATED = lambda mean: TruncatedNormal(torch.tanh(mean), torch.full_like(mean, 0.2))  # noqa: E731
+
+
+@pytest.mark.parametrize("distill", DISTILLS)
+@pytest.mark.parametrize("make_dist", [SQUASHED, TRUNCATED], ids=["squashed", "truncated"])
 def test_one_distillation_step_pulls_the_policy_toward_the_anchor(distill, make_dist):
-    b2pd = make_b2pd(distill=distill)
     torch.manual_seed(1)
     actor = nn.Linear(REPR, ACTIONS)
-    optimiser = torch.optim.SGD(actor.parameters(), lr=0.05)
+    optimiser = torch.optim.SGD(actor.parameters(), lr=0.02)
     features = torch.randn(8, REPR)
     anchor = torch.rand(8, ACTIONS) * 1.6 - 0.8
 
@@ -167,21 +215,89 @@ def test_one_distillation_step_pulls_the_policy_toward_the_anchor(distill, make_
         return ((torch.tanh(actor(features)) - anchor) ** 2).sum().item()
 
     before = distance()
-    loss = (torch.ones(8, 1) * b2pd.divergence(make_dist(actor(features)), anchor)).mean()
+    dist = make_dist(actor(features))
+    loss = divergence(distill, dist, anchor, dist.sample(), anchor_std=0.5).mean()
     optimiser.zero_grad()
     loss.backward()
     optimiser.step()
     assert distance() < before
 
 
-def test_kl_divergence_is_the_anchors_negative_log_likelihood_and_finite_at_the_bound():
-    b2pd = make_b2pd(distill="kl")
-    mean = torch.zeros(3, ACTIONS)
-    dist = SquashedNormal(mean, torch.ones(3, ACTIONS))
+def test_nll_is_the_anchors_negative_log_likelihood_and_finite_at_the_bound():
+    dist = SquashedNormal(torch.zeros(3, ACTIONS), torch.ones(3, ACTIONS))
     anchor = torch.tensor([[1.0, -1.0], [0.5, 0.0], [0.0, 0.0]])
-    divergence = b2pd.divergence(dist, anchor)
-    assert torch.isfinite(divergence).all()
-    assert torch.allclose(divergence, -dist.log_prob(anchor))
+    value = divergence("nll", dist, anchor, dist.sample(), 0.5)
+    assert torch.isfinite(value).all()
+    assert torch.allclose(value, -dist.log_prob(anchor))
+
+
+def normal_kl(loc_p, scale_p, loc_q, scale_q):
+    p, q = torch.distributions.Normal(loc_p, scale_p), torch.distributions.Normal(loc_q, scale_q)
+    return torch.distributions.kl_divergence(p, q).sum(-1, keepdim=True)
+
+
+def test_gaussian_kl_matches_torch():
+    loc_p, scale_p = torch.randn(4, 3), torch.rand(4, 3) + 0.1
+    loc_q, scale_q = torch.randn(4, 3), torch.rand(4, 3) + 0.1
+    assert torch.allclose(gaussian_kl(loc_p, scale_p, loc_q, scale_q), normal_kl(loc_p, scale_p, loc_q, scale_q))
+    assert torch.allclose(gaussian_kl(loc_p, scale_p, loc_q, 0.5), normal_kl(loc_p, scale_p, loc_q, 0.5))
+
+
+def test_kl_sg_moves_the_pre_tanh_mean_and_leaves_the_std_alone():
+    loc = torch.tensor([[0.3, -1.0]], requires_grad=True)
+    log_std = torch.tensor([[-1.0, 0.5]], requires_grad=True)
+    dist = SquashedNormal(loc, log_std.exp())
+    anchor = torch.tensor([[0.6, 0.2]])
+    value = divergence("kl_sg", dist, anchor, dist.sample(), 0.5)
+    u = torch.atanh(anchor)
+    assert torch.allclose(value, normal_kl(loc, log_std.exp(), u, log_std.exp()))
+    value.sum().backward()
+    assert torch.allclose(log_std.grad, torch.zeros_like(log_std), atol=1e-6)
+    assert torch.allclose(loc.grad, (loc - u).detach() / log_std.exp().detach() ** 2)
+
+
+def test_rkl_is_policy_first_and_its_std_optimum_is_anchor_std():
+    anchor = torch.tensor([[0.6, -0.2]])
+    u = torch.atanh(anchor)
+    for std, sign in ((0.2, -1.0), (0.5, 0.0), (1.0, 1.0)):
+        log_std = torch.full((1, ACTIONS), math.log(std), requires_grad=True)
+        dist = SquashedNormal(u.clone(), log_std.exp())
+        value = divergence("rkl", dist, anchor, dist.sample(), anchor_std=0.5)
+        assert torch.allclose(value, normal_kl(u, log_std.exp(), u, 0.5))
+        value.sum().backward()
+        # Below the optimum the loss lowers by widening the std, above it by narrowing it.
+        assert torch.all(torch.sign(log_std.grad.round(decimals=6)) == sign)
+    truncated = TruncatedNormal(torch.tensor([[0.1, 0.1]]), torch.full((1, ACTIONS), 0.2))
+    value = divergence("rkl", truncated, anchor, truncated.sample(), anchor_std=0.5)
+    assert torch.allclose(value, normal_kl(truncated.loc, truncated.scale, anchor, 0.5)), "action space for DrQ-v2"
+
+
+def test_mse_readings_pull_the_mean_or_the_sample():
+    loc = torch.zeros(2, ACTIONS, requires_grad=True)
+    dist = SquashedNormal(loc, torch.full((2, ACTIONS), 0.5))
+    sample, anchor = dist.sample(), torch.full((2, ACTIONS), 0.5)
+    assert torch.allclose(divergence("mse", dist, anchor, sample, 0.5), ((dist.mean - anchor) ** 2).sum(-1, keepdim=True))
+    assert torch.allclose(divergence("mse_sample", dist, anchor, sample, 0.5), ((sample - anchor) ** 2).sum(-1, keepdim=True))
+
+
+@pytest.mark.parametrize("distill", ["nll", "kl_sg", "rkl"])
+def test_saturated_anchors_are_clipped_before_the_inverse_tanh(distill):
+    features = torch.randn(4, REPR)
+    critic = QuadraticCritic(torch.tensor([1.0, -1.0]))   # the saturated anchor is the best action: zeta > 0
+    loc = torch.zeros(4, ACTIONS, requires_grad=True)
+    dist = SquashedNormal(loc, torch.full((4, ACTIONS), 0.3))
+    sample = dist.sample()
+    anchor = torch.tensor([[1.0, -1.0]]).expand(4, -1)
+    loss, metrics = make_b2pd(distill=distill, anchor_eps=1e-3).distillation_loss(features, anchor, dist, sample, critic)
+    loss.backward()
+    assert float(metrics["zeta_mean"]) > 0
+    assert torch.isfinite(loss) and torch.isfinite(loc.grad).all()
+    clipped = torch.tensor([[1 - 1e-3, -1 + 1e-3]]).expand(4, -1)
+    zeta = distillation_weight(*torch.min(*critic(features, torch.cat([clipped, sample]))).chunk(2), 1.0, 1e-6)
+    expected = (zeta * divergence(distill, dist, clipped, sample, 0.5)).mean()
+    assert loss.item() == pytest.approx(expected.item(), rel=1e-5)
+    finer, _ = make_b2pd(distill=distill, anchor_eps=1e-6).distillation_loss(features, anchor, dist, sample, critic)
+    assert finer.item() > 1.5 * loss.item(), "atanh(1 - 1e-6) = 7.25 against atanh(1 - 1e-3) = 3.8"
 
 
 def test_distillation_loss_weights_each_state_by_zeta():
@@ -193,15 +309,69 @@ def test_distillation_loss_weights_each_state_by_zeta():
     dist = TruncatedNormal(mean, torch.full_like(mean, 0.3))
     policy_action = torch.zeros(5, ACTIONS)
     anchors = b2pd.select_anchors(features, critic_target)
-    loss, metrics = b2pd.distillation_loss(critic.embed(features), anchors.action, dist, policy_action, critic)
+    loss, metrics = b2pd.distillation_loss(features, anchors.action, dist, policy_action, critic)
     anchor_q = torch.min(*critic(features, anchors.action))
     policy_q = torch.min(*critic(features, policy_action))
     zeta = distillation_weight(anchor_q, policy_q, 1.0, 1e-6)
     expected = (zeta * ((0 - anchors.action) ** 2).sum(-1, keepdim=True)).mean()
     assert loss.item() == pytest.approx(expected.item(), rel=1e-5)
-    assert metrics["anchor_positive_frac"] == pytest.approx(((anchor_q - policy_q) > 0).float().mean().item())
+    assert float(metrics["anchor_positive_frac"]) == pytest.approx(((anchor_q - policy_q) > 0).float().mean().item())
     loss.backward()
     assert mean.grad is not None
+
+
+def test_policy_action_mean_compares_the_anchor_with_the_mean_action():
+    features = torch.randn(64, REPR)
+    critic = QuadraticCritic(torch.tensor([0.5, 0.5]), offset=0.0)
+    loc = torch.zeros(64, ACTIONS)
+    dist = SquashedNormal(loc, torch.full_like(loc, 1.0))
+    sample = torch.full((64, ACTIONS), 0.45)   # a lucky sample, close to the critic's optimum
+    anchor = torch.full((64, ACTIONS), 0.3)
+    _, with_sample = make_b2pd(policy_action="sample").distillation_loss(features, anchor, dist, sample, critic)
+    _, with_mean = make_b2pd(policy_action="mean").distillation_loss(features, anchor, dist, sample, critic)
+    assert float(with_sample["anchor_positive_frac"]) == 0, "the sample beats the anchor"
+    assert float(with_mean["anchor_positive_frac"]) == 1, "the mean action (0) does not"
+
+
+def trained_like_critic(q_level: float = 300.0) -> TwinCritic:
+    """A critic whose values sit near ``q_level`` and vary by a few hundredths across nearby actions."""
+    torch.manual_seed(4)
+    critic = TwinCritic(REPR, ACTIONS, feature_dim=None, hidden_dim=64)
+    with torch.no_grad():
+        critic.q_heads.weights[-1].mul_(0.05)
+        critic.q_heads.biases[-1].fill_(q_level)
+    return critic
+
+
+def test_anchors_under_bf16_are_the_float32_argmax_of_candidates_closer_than_bf16s_spacing():
+    b2pd = make_b2pd(num_candidates=10, latent_clip=None, hidden_dim=32)
+    critic = trained_like_critic()
+    features = torch.randn(256, REPR)
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        anchors = b2pd.select_anchors(features, critic)
+    exact = min_q_fp32(critic, features, anchors.candidates)
+    spread = exact.max(1).values - exact.min(1).values
+    assert spread.median() < 0.5, "the candidates differ by less than bf16's spacing at 300 (2.0)"
+    assert torch.equal(anchors.scores, exact)
+    assert torch.equal(anchors.action, anchors.candidates[torch.arange(256), exact.argmax(1)])
+    critic.q_heads.float_output = False
+    with torch.autocast("cpu", dtype=torch.bfloat16):   # what the scores were before: bf16 throughout
+        q1, q2 = critic.heads(features.repeat_interleave(10, 0), anchors.candidates.flatten(0, 1))
+        rounded = torch.min(q1, q2).view(256, 10)
+    assert (rounded.argmax(1) == exact.argmax(1)).float().mean() < 0.5, "bf16 scores scramble the argmax"
+
+
+def test_zeta_under_bf16_compares_in_float32():
+    b2pd = make_b2pd()
+    critic = trained_like_critic()
+    features = torch.randn(256, REPR)
+    anchor, sample = torch.rand(256, ACTIONS) * 2 - 1, torch.rand(256, ACTIONS) * 2 - 1
+    dist = TruncatedNormal(torch.zeros(256, ACTIONS), torch.full((256, ACTIONS), 0.2))
+    _, exact = b2pd.distillation_loss(features, anchor, dist, sample, critic)
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        _, under_bf16 = b2pd.distillation_loss(features, anchor, dist, sample, critic)
+    for name in ("anchor_advantage", "anchor_positive_frac", "zeta_mean"):
+        assert float(under_bf16[name]) == float(exact[name]), name
 
 
 # ---------------------------------------------------------------------- composed onto the backbones

@@ -5,4 +5,4 @@ defaults:
   - _self_
 name: b2pd_rad
 b2pd:
-  distill: kl               # RAD is SAC: a Gaussian policy, so the paper's KL finding applies
+  distill: nll              # RAD is SAC: a Gaussian policy, so the paper's KL finding applies

@@ -5,4 +5,4 @@ defaults:
   - _self_
 name: b2pd_sac
 b2pd:
-  distill: kl               # the paper's finding for Gaussian policies: "using KL divergence ... leads to a significant performance gain"
+  distill: nll              # the paper's finding for Gaussian policies: "using KL divergence ... leads to a significant performance gain"

@@ -24,6 +24,7 @@ encoder_centre: false           # PixelEncoder.forward_conv: obs / 255, no -0.5
 conv_init: delta_orthogonal     # curl_sac.weight_init
 adam_betas: [0.9, 0.999]        # --actor_beta, --critic_beta 0.9
 init_temperature: 0.1           # --init_temperature
+learn_temperature: true         # auto-tuned towards target_entropy (SB3 ent_coef="auto"); false keeps alpha = init_temperature
 alpha_lr: 1e-4                  # --alpha_lr
 alpha_betas: [0.5, 0.999]       # --alpha_beta 0.5
 log_std_bounds: [-10, 2]        # --actor_log_std_min, --actor_log_std_max (tanh-rescaled, curl_sac.Actor)

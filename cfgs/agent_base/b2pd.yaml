@@ -3,12 +3,17 @@
 # Paper defaults (b2pd.tex, "Hyperparameters"): xi 0.1, H 10, eta 1.0.
 xi: 0.1                   # weight of the Q-guided prior term (eq. CVAE); 0 = "w/o AVPD"
 kl_weight: 1.0            # the ELBO's KL weight (BCQ uses 0.5)
+kl_reduction: sum         # sum | mean: the prior's KL summed over latent dimensions (the ELBO's) or averaged (BCQ's)
 q_normalize: false        # divide the Q term by the batch mean |Q| (TD3+BC)
 num_candidates: 10        # H, priors decoded per state (eq. optimal_a)
-latent_clip: 0.5          # BCQ's clip of prior latents
+latent_clip: 0.5          # BCQ's clip of the candidates' latents; null = unclipped z ~ N(0, I), as the paper samples
 eta: 1.0                  # distillation strength (eq. overall_eta_weight); 0 = "w/o BPPD"
 zeta_eps: 1e-6            # c in eq. overall_eta_weight
-distill: ???              # kl | mse (eq. heu): each cfgs/agent/b2pd_<backbone>.yaml must set it
+zeta_norm: batch          # batch | positive: zeta's advantage divided by its mean over the batch (the paper's) or over the positive states
+policy_action: sample     # sample | mean: a_pi of eq. overall_eta_weight, the actor loss's sample or the policy's mean action
+distill: ???              # nll | kl_sg | rkl | mse | mse_sample (eq. heu; docs/algorithm.md): each cfgs/agent/b2pd_<backbone>.yaml sets it
+anchor_std: 0.5           # sigma0 of `rkl`, the std of the Gaussian put on the anchor
+anchor_eps: 1e-3          # anchors clipped to +-(1 - anchor_eps) before any inverse tanh (atanh(1 - 1e-3) = 3.8)
 target_noise: sda         # sda | gaussian | linear_decay | none (eqs. target_q_loss, noise_schedule)
 target_noise_std: 0.2     # SDA's maximum, TD3's noise scale; the fixed std of `gaussian`
 target_noise_clip: 0.5    # TD3's noise clip

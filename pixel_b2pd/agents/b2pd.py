@@ -14,9 +14,13 @@ its update (Algorithm 1: critic -> CVAE -> anchor -> actor -> target EMA):
 
 Every network here reads the encoder's features ``f``; they are detached unless
 ``prior_updates_encoder`` is set, so by default the encoder keeps learning from
-the critic alone and B2PD adds no convolution passes. B2PD draws its random
-numbers from its own generator, so the backbone's random stream is the same
-with or without it. See docs/algorithm.md for every interpretation made.
+the critic alone and B2PD adds no convolution passes. Every comparison between
+Q values (the anchors' argmax, the advantage in zeta) is computed in float32
+whatever the update's autocast precision: bf16's spacing (2.0 at Q ~ 300) is
+wider than the differences between candidates. B2PD draws its random numbers
+from its own generator, so the backbone's random stream is the same with or
+without it. See docs/algorithm.md for every reading of an ambiguous equation;
+each is a named option.
 """
 
 from __future__ import annotations
@@ -27,10 +31,13 @@ import torch
 import torch.nn as nn
 
 from pixel_b2pd.nets import Trunk, mlp, weight_init
-from pixel_b2pd.utils import Schedule, adam, frozen
+from pixel_b2pd.utils import Schedule, adam, frozen, full_precision
 
 TARGET_NOISES = ("sda", "gaussian", "linear_decay", "none")
-DISTILLS = ("kl", "mse")
+DISTILLS = ("nll", "kl_sg", "rkl", "mse", "mse_sample")
+KL_REDUCTIONS = ("sum", "mean")
+ZETA_NORMS = ("batch", "positive")
+POLICY_ACTIONS = ("sample", "mean")
 
 
 class BehaviourPrior(nn.Module):
@@ -64,7 +71,15 @@ class BehaviourPrior(nn.Module):
 class Anchors(NamedTuple):
     action: torch.Tensor       # the anchor a~ per state, (B, A)
     candidates: torch.Tensor   # every candidate a_h, (B, K, A)
-    scores: torch.Tensor       # the target critic's min-twin value of each candidate, (B, K)
+    scores: torch.Tensor       # the target critic's min-twin value of each candidate, float32, (B, K)
+    mode_score: torch.Tensor   # that value of the prior's action at z = 0, (B,): what sampling H latents is measured against
+
+    def metrics(self) -> dict[str, torch.Tensor]:
+        """How much the H candidates differ: if they are copies, the argmax over them does nothing."""
+        best = self.scores.max(dim=1).values
+        return {"candidate_action_std": self.candidates.std(dim=1).mean(),
+                "candidate_q_std": self.scores.std(dim=1).mean(),
+                "anchor_beats_mode_frac": (best > self.mode_score).float().mean()}
 
 
 def sda_tau(policy_std: torch.Tensor, max_std: float = 0.2) -> torch.Tensor:
@@ -72,14 +87,73 @@ def sda_tau(policy_std: torch.Tensor, max_std: float = 0.2) -> torch.Tensor:
     return (max_std / torch.exp(policy_std) ** 1.5).mean(dim=-1, keepdim=True)
 
 
-def distillation_weight(anchor_q: torch.Tensor, policy_q: torch.Tensor, eta: float, c: float) -> torch.Tensor:
-    """zeta = eta * A / (mean_batch(A) + c), A = max(Q(f, a~) - Q(f, a_pi), 0)  (eq. overall_eta_weight)."""
+def distillation_weight(anchor_q: torch.Tensor, policy_q: torch.Tensor, eta: float, c: float,
+                        norm: str = "batch") -> torch.Tensor:
+    """zeta = eta * A / (mean(A) + c), A = max(Q(f, a~) - Q(f, a_pi), 0)  (eq. overall_eta_weight).
+
+    ``norm="batch"`` takes the mean over the whole batch, as the paper writes
+    it (zeta then averages eta over the batch); ``"positive"`` over the states
+    whose advantage is positive only (zeta then averages eta over those).
+    """
     advantage = torch.clamp(anchor_q - policy_q, min=0.0)
-    return (eta * advantage / (advantage.mean() + c)).detach()
+    if norm == "positive":
+        scale = advantage.sum() / (advantage > 0).sum().clamp(min=1)
+    else:
+        scale = advantage.mean()
+    return (eta * advantage / (scale + c)).detach()
+
+
+def gaussian_kl(loc_p: torch.Tensor, scale_p: torch.Tensor, loc_q: torch.Tensor,
+                scale_q: torch.Tensor | float) -> torch.Tensor:
+    """KL(N(loc_p, scale_p^2) || N(loc_q, scale_q^2)) of diagonal Gaussians, summed over dimensions, (B, 1)."""
+    scale_q = torch.as_tensor(scale_q, dtype=scale_p.dtype, device=scale_p.device)
+    kl = torch.log(scale_q / scale_p) + (scale_p**2 + (loc_p - loc_q) ** 2) / (2.0 * scale_q**2) - 0.5
+    return kl.sum(-1, keepdim=True)
+
+
+def divergence(distill: str, dist, anchor: torch.Tensor, policy_sample: torch.Tensor,
+               anchor_std: float) -> torch.Tensor:
+    """D(pi(.|f), a~) per state, (B, 1), for each reading of eq. heu's KL(pi || a~).
+
+    A point anchor makes the paper's KL infinite, so each reading names what it
+    puts in its place (docs/algorithm.md). The Gaussian readings live in the
+    policy's Gaussian space (pre-tanh for SAC's squashed policy, where a KL
+    between the squashed distributions equals the KL between their Gaussians;
+    the action itself for DrQ-v2's and TD3's) and need ``anchor`` strictly inside (-1, 1).
+
+    * ``nll``: -log pi(a~|f), the KL from the anchor's point mass to pi up to a constant;
+    * ``kl_sg``: KL(pi || N(u~, sg(sigma)^2)), u~ the anchor in Gaussian space, sigma
+      pi's own std, detached: it moves the mean and leaves the std alone;
+    * ``rkl``: KL(pi || N(u~, anchor_std^2)), policy first: with its entropy term the
+      std has a finite optimum, anchor_std;
+    * ``mse``: ||mean action - a~||^2;  ``mse_sample``: ||a - a~||^2 for the reparameterised sample a.
+    """
+    if distill == "nll":
+        return -dist.log_prob(anchor)
+    if distill == "mse":
+        return ((dist.mean - anchor) ** 2).sum(-1, keepdim=True)
+    if distill == "mse_sample":
+        return ((policy_sample - anchor) ** 2).sum(-1, keepdim=True)
+    anchor_loc = dist.to_gaussian(anchor)
+    target_scale = dist.scale.detach() if distill == "kl_sg" else anchor_std
+    return gaussian_kl(dist.loc, dist.scale, anchor_loc, target_scale)
+
+
+def min_q_fp32(critic: nn.Module, features: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    """min(Q1, Q2)(f, a) in float32 whatever the autocast, for B2PD's comparisons; ``actions`` is (B, K, A), out (B, K).
+
+    The critic's trunk runs once per state and every candidate of the batch
+    goes through the heads as one batch.
+    """
+    batch, count = actions.shape[:2]
+    with torch.no_grad(), full_precision(features.device):
+        embedding = critic.embed(features.float()).repeat_interleave(count, dim=0)
+        q1, q2 = critic.heads(embedding, actions.reshape(batch * count, -1).float())
+    return torch.min(q1, q2).view(batch, count)
 
 
 class B2PD(nn.Module):
-    """The B2PD component; its options are the agent yaml's ``b2pd:`` block (cfgs/agent/b2pd_*.yaml)."""
+    """The B2PD component; its options are the agent yaml's ``b2pd:`` block (cfgs/agent_base/b2pd.yaml)."""
 
     def __init__(
         self,
@@ -87,16 +161,21 @@ class B2PD(nn.Module):
         action_dim: int,
         device: torch.device,
         feature_dim: int | None,
-        hidden_dim: int = 750,
-        lr: float = 1e-3,
+        hidden_dim: int,
+        lr: float,
+        distill: str,
         xi: float = 0.1,
         kl_weight: float = 1.0,
+        kl_reduction: str = "sum",
         q_normalize: bool = False,
         num_candidates: int = 10,
-        latent_clip: float = 0.5,
+        latent_clip: float | None = 0.5,
         eta: float = 1.0,
         zeta_eps: float = 1e-6,
-        distill: str = "mse",
+        zeta_norm: str = "batch",
+        policy_action: str = "sample",
+        anchor_std: float = 0.5,
+        anchor_eps: float = 1e-3,
         target_noise: str = "sda",
         target_noise_std: float = 0.2,
         target_noise_clip: float = 0.5,
@@ -108,15 +187,18 @@ class B2PD(nn.Module):
         adam_impl: str = "fused",
     ):
         super().__init__()
-        if distill not in DISTILLS:
-            raise ValueError(f"b2pd.distill must be one of {', '.join(DISTILLS)}; got {distill!r}.")
-        if target_noise not in TARGET_NOISES:
-            raise ValueError(f"b2pd.target_noise must be one of {', '.join(TARGET_NOISES)}; got {target_noise!r}.")
+        for name, value, choices in (("distill", distill, DISTILLS), ("target_noise", target_noise, TARGET_NOISES),
+                                     ("kl_reduction", kl_reduction, KL_REDUCTIONS),
+                                     ("zeta_norm", zeta_norm, ZETA_NORMS),
+                                     ("policy_action", policy_action, POLICY_ACTIONS)):
+            if value not in choices:
+                raise ValueError(f"b2pd.{name} must be one of {', '.join(choices)}; got {value!r}.")
         self.prior = BehaviourPrior(repr_dim, action_dim, feature_dim, hidden_dim).to(device)
         self.optimizer = adam(self.prior.parameters(), lr, impl=adam_impl)
-        self.xi, self.kl_weight, self.q_normalize = xi, kl_weight, q_normalize
+        self.xi, self.kl_weight, self.kl_reduction, self.q_normalize = xi, kl_weight, kl_reduction, q_normalize
         self.num_candidates, self.latent_clip = num_candidates, latent_clip
-        self.eta, self.zeta_eps, self.distill = eta, zeta_eps, distill
+        self.eta, self.zeta_eps, self.zeta_norm, self.policy_action = eta, zeta_eps, zeta_norm, policy_action
+        self.distill, self.anchor_std, self.anchor_eps = distill, anchor_std, anchor_eps
         self.target_noise, self.target_noise_std, self.target_noise_clip = target_noise, target_noise_std, target_noise_clip
         self.noise_decay = Schedule(f"linear({target_noise_std},0.0,{target_noise_decay_steps})")
         self.prior_state_noise, self.prior_action_noise = prior_state_noise, prior_action_noise
@@ -124,8 +206,9 @@ class B2PD(nn.Module):
         self.generator = torch.Generator(device=device)
         self.generator.manual_seed(seed)
 
-    metric_names = ("prior_loss", "prior_recon", "prior_kl", "prior_q", "anchor_advantage",
-                    "anchor_positive_frac", "zeta_mean", "distill_loss", "sda_tau")
+    metric_names = ("prior_loss", "prior_recon", "prior_kl", "prior_q", "candidate_action_std", "candidate_q_std",
+                    "anchor_beats_mode_frac", "anchor_advantage", "anchor_positive_frac", "zeta_mean",
+                    "distill_loss", "sda_tau")
 
     def _randn(self, *shape: int, like: torch.Tensor) -> torch.Tensor:
         # float32 whatever the autocast precision of ``like``: the noise keeps its precision, as the parameters do.
@@ -158,7 +241,9 @@ class B2PD(nn.Module):
 
         z ~ p(f, a) by reparameterisation; Q is the online critic's min-twin
         value with the critic's parameters frozen, so the Q-guided term
-        (eq. cvae_q) trains the prior only. ``critic_embedding`` is
+        (eq. cvae_q) trains the prior only. ``kl_reduction`` sums the KL over
+        the latent dimensions (the ELBO's) or averages it (BCQ's); ``prior_kl``
+        logs the sum either way. ``critic_embedding`` is
         ``critic.embed(features)`` when the caller has it (detached features).
         """
         embedding = self.prior.trunk(features)
@@ -167,14 +252,16 @@ class B2PD(nn.Module):
         latent = mean + std * self._randn(*mean.shape, like=mean)
         reconstruction = self.prior.decode(embedding, latent)
         recon = ((action - reconstruction) ** 2).sum(-1).mean()                                # eq. Rec
-        kl = (0.5 * (mean**2 + std**2 - 1.0) - log_std).sum(-1).mean()                        # eq. Rec
+        kl_per_dim = 0.5 * (mean**2 + std**2 - 1.0) - log_std                                 # eq. Rec
+        kl = kl_per_dim.sum(-1).mean()
+        kl_term = kl if self.kl_reduction == "sum" else kl_per_dim.mean()
         with frozen(critic):
             if critic_embedding is None:
                 critic_embedding = critic.embed(features)
             q1, q2 = critic.heads(critic_embedding, reconstruction)
         q = torch.min(q1, q2)
         q_term = q.mean() / q.abs().mean().detach().clamp(min=1e-6) if self.q_normalize else q.mean()
-        loss = recon + self.kl_weight * kl - self.xi * q_term                                 # eq. CVAE
+        loss = recon + self.kl_weight * kl_term - self.xi * q_term                            # eq. CVAE
         return loss, {"prior_loss": loss.detach(), "prior_recon": recon.detach(), "prior_kl": kl.detach(),
                       "prior_q": q.detach().mean()}
 
@@ -183,60 +270,57 @@ class B2PD(nn.Module):
     def select_anchors(self, features: torch.Tensor, critic_target: nn.Module) -> Anchors:
         """a~ = argmax_h Q'(f, a_h) over H decoded priors per state  (eq. optimal_a).
 
-        Latents z ~ N(0, I) are clipped to +-latent_clip (BCQ's 0.5). With
-        ``prior_state_noise`` the priors decoded from f + N(0, eps_s^2) join the
-        candidates, and with ``prior_action_noise`` every candidate's copy
-        a_h + N(0, eps_a^2) does too (the paper's noisy-prior study). All
-        candidates of the batch go through the decoder and critic as one batch,
-        and each trunk runs once per state.
+        Latents z ~ N(0, I), clipped to +-latent_clip when it is set (BCQ's
+        0.5; the paper samples them unclipped). With ``prior_state_noise`` the
+        priors decoded from f + N(0, eps_s^2) join the candidates, and with
+        ``prior_action_noise`` every candidate's copy a_h + N(0, eps_a^2) does
+        too (the paper's noisy-prior study). The prior's action at z = 0 is
+        decoded and scored alongside, for the diagnostics only.
         """
         batch, num = features.shape[0], self.num_candidates
         sources = [features]
         if self.prior_state_noise > 0:
             sources.append(features + self.prior_state_noise * self._randn(*features.shape, like=features))
-        candidates = []
+        candidates, mode = [], None
         for source in sources:
-            embedding = self.prior.trunk(source).repeat_interleave(num, dim=0)
-            latent = self._randn(batch * num, self.prior.latent_dim, like=embedding)
-            latent = latent.clamp(-self.latent_clip, self.latent_clip)
-            candidates.append(self.prior.decode(embedding, latent).view(batch, num, -1))
+            embedding = self.prior.trunk(source)
+            latent = self._randn(batch, num, self.prior.latent_dim, like=embedding)
+            if self.latent_clip is not None:
+                latent = latent.clamp(-self.latent_clip, self.latent_clip)
+            if mode is None:
+                latent = torch.cat([latent, latent.new_zeros(batch, 1, self.prior.latent_dim)], dim=1)
+            decoded = self.prior.decode(embedding.repeat_interleave(latent.shape[1], dim=0), latent.flatten(0, 1))
+            decoded = decoded.view(batch, latent.shape[1], -1)
+            if mode is None:
+                decoded, mode = decoded[:, :num], decoded[:, num:]
+            candidates.append(decoded)
         candidates = torch.cat(candidates, dim=1)
         if self.prior_action_noise > 0:
             noisy = candidates + self.prior_action_noise * self._randn(*candidates.shape, like=candidates)
             candidates = torch.cat([candidates, noisy.clamp(-1.0, 1.0)], dim=1)
-        count = candidates.shape[1]
-        critic_embedding = critic_target.embed(features).repeat_interleave(count, dim=0)
-        q1, q2 = critic_target.heads(critic_embedding, candidates.reshape(batch * count, -1))
-        scores = torch.min(q1, q2).view(batch, count)
+        scores = min_q_fp32(critic_target, features, torch.cat([candidates, mode], dim=1))
+        scores, mode_score = scores[:, :-1], scores[:, -1]
         best = scores.argmax(dim=1)
-        return Anchors(candidates[torch.arange(batch, device=features.device), best], candidates, scores)
+        return Anchors(candidates[torch.arange(batch, device=features.device), best], candidates, scores,
+                       mode_score)
 
     # ------------------------------------------------------------------ actor distillation
-    def divergence(self, dist, anchor: torch.Tensor) -> torch.Tensor:
-        """D(pi(.|f), a~) per state, (B, 1)  (eq. heu).
+    def distillation_loss(self, features: torch.Tensor, anchor: torch.Tensor, dist,
+                          policy_sample: torch.Tensor, critic: nn.Module) -> tuple[torch.Tensor, dict]:
+        """mean(zeta * D(pi, a~)), the term B2PD adds to the backbone's actor loss  (eqs. heu, overall_actor).
 
-        ``kl``: -log pi(a~|f), the KL from the anchor's point mass to pi up to a
-        constant (the paper's KL(pi || a~) is infinite for a point anchor); the
-        distributions clip a~ inside (-1, 1) before inverting tanh.
-        ``mse``: ||mean action - a~||^2.
+        ``policy_sample`` is the action the backbone's actor loss evaluates;
+        a_pi of eq. overall_eta_weight is that sample or, with
+        ``policy_action="mean"``, the policy's mean action. zeta compares both
+        under the online critic at the batch's (detached) features. The anchor
+        is clipped to +-(1 - anchor_eps) first, so that its inverse tanh stays finite.
         """
-        if self.distill == "kl":
-            return -dist.log_prob(anchor)
-        return ((dist.mean - anchor) ** 2).sum(-1, keepdim=True)
-
-    def distillation_loss(self, critic_embedding: torch.Tensor, anchor: torch.Tensor, dist,
-                          policy_action: torch.Tensor, critic: nn.Module) -> tuple[torch.Tensor, dict]:
-        """mean(zeta * D(pi, a~)), the term B2PD adds to the backbone's actor loss  (eq. overall_actor).
-
-        ``policy_action`` is the action the backbone's actor loss evaluates
-        (a_pi of eq. overall_eta_weight); zeta compares both under the online
-        critic, whose trunk at the batch's features is ``critic_embedding``.
-        """
-        with torch.no_grad():
-            both = torch.min(*critic.heads(critic_embedding.repeat(2, 1), torch.cat([anchor, policy_action.detach()])))
-            anchor_q, policy_q = both.chunk(2)
-            zeta = distillation_weight(anchor_q, policy_q, self.eta, self.zeta_eps)
-        loss = (zeta * self.divergence(dist, anchor)).mean()
+        anchor = anchor.clamp(-1.0 + self.anchor_eps, 1.0 - self.anchor_eps)
+        policy_action = policy_sample if self.policy_action == "sample" else dist.mean
+        both = min_q_fp32(critic, features, torch.stack([anchor, policy_action.detach()], dim=1))
+        anchor_q, policy_q = both[:, :1], both[:, 1:]
+        zeta = distillation_weight(anchor_q, policy_q, self.eta, self.zeta_eps, self.zeta_norm)
+        loss = (zeta * divergence(self.distill, dist, anchor, policy_sample, self.anchor_std)).mean()
         advantage = anchor_q - policy_q
         return loss, {"anchor_advantage": advantage.mean(), "anchor_positive_frac": (advantage > 0).float().mean(),
                       "zeta_mean": zeta.mean(), "distill_loss": loss.detach()}

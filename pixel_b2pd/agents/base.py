@@ -9,7 +9,8 @@ read the encoder's features, a target critic, and one update:
 
 The encoder learns from the critic's loss only; the actor reads detached
 features (DrQ-v2, RAD). After the critic's step the critic's trunk embeds those
-features once, and the actor's loss (and B2PD's Q terms) read that embedding.
+features once, and the actor's loss (and B2PD's prior Q term) read that embedding;
+B2PD's comparisons of Q values recompute it in float32.
 A backbone supplies its action distribution
 (:meth:`policy`), the next action of the TD target (:meth:`next_action`) and
 its actor loss (:meth:`actor_objective`); it may override :meth:`explore`,
@@ -321,9 +322,10 @@ class ActorCriticAgent(nn.Module):
         metrics = dict(actor_step.metrics)
         if anchors is not None:
             distill_loss, distill_metrics = self.b2pd.distillation_loss(
-                critic_embedding, anchors.action, actor_step.dist, actor_step.action, self.critic)
+                features, anchors.action, actor_step.dist, actor_step.action, self.critic)
             loss = loss + distill_loss                                          # eq. overall_actor
             metrics.update(distill_metrics)
+            metrics.update(anchors.metrics())
         self._step([self.actor_opt], loss)
         metrics["actor_loss"] = loss.detach()
         metrics.update(self.after_actor_step(actor_step))
@@ -353,7 +355,7 @@ class ActorCriticAgent(nn.Module):
             features = features.detach()
             if prior_due or actor_due:
                 # The stepped critic's trunk, computed once: the prior's step does not change the critic, so the
-                # prior's Q term, the actor's loss and zeta all read this same embedding.
+                # prior's Q term and the actor's loss both read this same embedding.
                 with torch.no_grad():
                     critic_embedding = self.critic.embed(features)
             if prior_due:

@@ -13,7 +13,7 @@ from pixel_b2pd.utils import adam
 
 
 class SACAgent(ActorCriticAgent):
-    """Soft actor-critic with the temperature learned towards ``target_entropy`` (default -|A|).
+    """Soft actor-critic with the temperature learned towards ``target_entropy`` (default -|A|), or fixed.
 
     The actor's raw log-std is squashed into ``log_std_bounds`` with a tanh
     (pytorch_sac, CleanRL, RAD). The temperature is updated right after each
@@ -25,8 +25,9 @@ class SACAgent(ActorCriticAgent):
 
     def __init__(self, init_temperature: float, alpha_lr: float, log_std_bounds: tuple[float, float],
                  alpha_betas: tuple[float, float] = (0.9, 0.999), target_entropy: float | None = None,
-                 **kwargs):
+                 learn_temperature: bool = True, **kwargs):
         super().__init__(**kwargs)
+        self.learn_temperature = learn_temperature
         self.log_std_bounds = tuple(log_std_bounds)
         self.target_entropy = -float(self.action_dim) if target_entropy is None else float(target_entropy)
         self.log_alpha = nn.Parameter(torch.tensor(math.log(init_temperature), device=self.device))
@@ -59,9 +60,13 @@ class SACAgent(ActorCriticAgent):
                          metrics={"actor_std": dist.std.detach().mean()})
 
     def after_actor_step(self, actor_step: ActorStep) -> dict[str, float]:
-        """J(alpha) = E[alpha * (-log pi(a|s) - target_entropy)] (Haarnoja et al. 2018b, eq. 18)."""
+        """J(alpha) = E[alpha * (-log pi(a|s) - target_entropy)] (Haarnoja et al. 2018b, eq. 18).
+
+        With ``learn_temperature=False`` the loss is only logged and alpha stays ``init_temperature``.
+        """
         alpha_loss = (self.alpha * (-actor_step.log_prob - self.target_entropy).detach()).mean()
-        self._step([self.alpha_opt], alpha_loss)
+        if self.learn_temperature:
+            self._step([self.alpha_opt], alpha_loss)
         return {"alpha_loss": alpha_loss.detach(), "alpha": self.alpha.detach()}
 
     def optimizers(self) -> dict[str, torch.optim.Optimizer]:
