@@ -1,4 +1,4 @@
-"""``python -m pixel_b2pd.analysis {table,curves,toy-heatmap,diagnostics,runtime} <sweep or run folders>``."""
+"""``python -m pixel_b2pd.analysis {table,curves,toy-heatmap,diagnostics,runtime,precision} <sweep or run folders>``."""
 
 from __future__ import annotations
 
@@ -63,6 +63,14 @@ def _runtime(args: argparse.Namespace) -> None:
     print(runtime_table(find_runs(args.paths), args.decimals, args.latex), end="")
 
 
+def _precision(args: argparse.Namespace) -> None:
+    from pixel_b2pd.analysis.precision import format_report, load_run, measure
+
+    for shift in args.shift:
+        agent, replay = load_run(args.run_dir)
+        print(format_report(measure(agent, replay, args.states, shift)))
+
+
 def _checkpoints(text: str) -> list[int]:
     try:
         return [int(float(x)) for x in text.split(",")]
@@ -115,6 +123,13 @@ def parser() -> argparse.ArgumentParser:
     runtime.add_argument("--latex", action="store_true")
     runtime.add_argument("--decimals", type=int, default=2)
     runtime.set_defaults(run=_runtime)
+
+    precision = commands.add_parser("precision", help="a run's TD targets and B2PD comparisons under bf16 vs fp32")
+    precision.add_argument("run_dir", type=Path, help="a run directory with its snapshot.pt and replay/")
+    precision.add_argument("--states", type=int, default=2048, help="replay states sampled (2048)")
+    precision.add_argument("--shift", type=float, action="append", default=None, metavar="Q",
+                           help="add Q to the critics' output biases (repeatable; default: 0)")
+    precision.set_defaults(run=_precision)
     return main
 
 
@@ -127,6 +142,8 @@ def _user_errors() -> tuple[type[Exception], ...]:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    if args.command == "precision" and args.shift is None:
+        args.shift = [0.0]
     try:
         args.run(args)
     except _user_errors() as error:
