@@ -496,3 +496,31 @@ def test_sac_target_scores_the_noised_action_but_its_entropy_term_keeps_the_clea
     assert torch.allclose(tau, expected_tau)
     assert torch.allclose(target, expected, atol=1e-6)
     assert not torch.allclose(target, with_noisy_entropy, atol=1e-4)
+
+
+# ---------------------------------------------------------------------- inside a training run
+
+COLLAPSING_PRIOR = ("agent.b2pd.latent_clip=0.5", "agent.b2pd.kl_reduction=sum", "agent.b2pd.kl_weight=1.0",
+                    "agent.b2pd.q_normalize=false")
+DIVERSE_PRIOR = ("agent.b2pd.latent_clip=null", "agent.b2pd.kl_reduction=mean", "agent.b2pd.kl_weight=0.5",
+                 "agent.b2pd.q_normalize=true")
+
+
+@pytest.mark.parametrize("prior, diverse", [(COLLAPSING_PRIOR, False), (DIVERSE_PRIOR, True)],
+                         ids=["elbo_clipped", "bcq_weighted_unclipped"])
+def test_the_priors_candidates_stay_diverse_in_training_only_without_the_collapse(tmp_path, prior, diverse):
+    """The ELBO's summed KL at weight 1 with clipped latents collapses the prior within ~1k updates on the toy task."""
+    from conftest import read_csv, state_workspace
+
+    workspace = state_workspace(
+        tmp_path / "run", "task=toy", "agent=b2pd_sac", "precision=fp32", "agent.b2pd.distill=mse_sample",
+        "agent.num_expl_steps=1000", "num_seed_frames=1000", "max_episode_frames=100", "num_train_frames=2500",
+        "eval_every_frames=2500", "snapshot_every_frames=5000", "batch_size=64", "replay_capacity=5000", *prior)
+    workspace.train()
+    last = read_csv(tmp_path / "run" / "train.csv")[-1]
+    kl, spread = float(last["prior_kl"]), float(last["candidate_action_std"])
+    # Measured on this seed: KL 1.46 and spread 0.42 against 0.0016 and 0.022.
+    if diverse:
+        assert kl > 0.3 and spread > 0.2
+    else:
+        assert kl < 0.01 and spread < 0.05
