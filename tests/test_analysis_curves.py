@@ -87,3 +87,23 @@ def test_diagnostics_three_panels_per_task(sweep, tmp_path):
     np.testing.assert_allclose(bias_ax.lines[0].get_ydata(), [2.0] * 6)
     np.testing.assert_allclose(entropy_ax.lines[0].get_ydata(), [1.0 - 0.1 * i for i in range(6)])
     assert entropy_ax.get_title() == "actor_entropy"
+
+
+def test_b2pd_diagnostics_a_panel_per_logged_column(tmp_path):
+    for agent, kl in (("sac", None), ("b2pd_sac", 1.5)):
+        for seed in (1, 2):
+            columns = {"alpha": [0.5, 0.2, 0.1], "actor_std": [0.5, 0.4, 0.3]}
+            if kl is not None:
+                columns.update(prior_kl=[kl, kl, kl + seed], candidate_action_std=[0.3, 0.3, 0.3])
+            make_run(tmp_path, "toy", agent, seed, [1.0, 2.0, 3.0], eval_columns=columns)
+    runset = find_runs([tmp_path])
+    fig = diagnostics.b2pd_figure(runset, "toy")
+    visible = [ax for ax in fig.axes if ax.get_visible() and ax.get_title()]
+    assert [ax.get_title() for ax in visible] == ["temperature alpha", "policy std", "prior KL (sum over latents)",
+                                                  "candidates' action std"], "only what some run logged"
+    kl_ax = visible[2]
+    assert len(kl_ax.lines) == 1, "only b2pd_sac logs the prior"
+    np.testing.assert_allclose(kl_ax.lines[0].get_ydata(), [1.5, 1.5, 3.0])
+    assert len(visible[0].lines) == 2
+    assert main(["b2pd-diagnostics", str(tmp_path), "--out", str(tmp_path / "fig")]) == 0
+    assert (tmp_path / "fig" / "b2pd_diagnostics_toy.png").exists()

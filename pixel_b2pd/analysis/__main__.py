@@ -1,4 +1,4 @@
-"""``python -m pixel_b2pd.analysis {table,curves,toy-heatmap,diagnostics,runtime,precision} <sweep or run folders>``."""
+"""``python -m pixel_b2pd.analysis {table,curves,toy-heatmap,diagnostics,b2pd-diagnostics,runtime,precision} <sweep or run folders>``."""
 
 from __future__ import annotations
 
@@ -47,6 +47,12 @@ def _diagnostics(args: argparse.Namespace) -> None:
     from pixel_b2pd.analysis.diagnostics import write_diagnostics
 
     _report_paths(write_diagnostics(find_runs(args.paths), _out_dir(args), args.smooth))
+
+
+def _b2pd_diagnostics(args: argparse.Namespace) -> None:
+    from pixel_b2pd.analysis.diagnostics import write_b2pd_diagnostics
+
+    _report_paths(write_b2pd_diagnostics(find_runs(args.paths), _out_dir(args), args.smooth))
 
 
 def _toy_heatmap(args: argparse.Namespace) -> None:
@@ -110,6 +116,9 @@ def parser() -> argparse.ArgumentParser:
     diagnostics = figure_command("diagnostics", "Q estimate vs true return, Q bias and policy entropy per task",
                                  _diagnostics)
     diagnostics.add_argument("--smooth", type=int, default=1, metavar="N")
+    b2pd = figure_command("b2pd-diagnostics", "what B2PD's components do in the runs: alpha, std, prior KL, "
+                          "candidate spread, anchor wins, zeta, Q", _b2pd_diagnostics)
+    b2pd.add_argument("--smooth", type=int, default=1, metavar="N")
 
     toy = figure_command("toy-heatmap", "reward map and state-visitation density per agent and checkpoint",
                          _toy_heatmap)

@@ -10,6 +10,12 @@ per agent in each, against frames, all read from eval.csv:
 3. the policy's entropy ``actor_entropy`` (the paper's entropy figure),
    averaged over the updates since the previous evaluation, or its std
    ``actor_std`` for runs that did not log an entropy.
+
+``python -m pixel_b2pd.analysis b2pd-diagnostics <sweep_dir>`` draws what each
+B2PD component does inside the runs, one panel per column of
+:data:`B2PD_PANELS` that some run logged (the temperature, the policy's std,
+the prior's KL, the candidates' spread, how often the anchor wins, zeta, Q),
+so that a configuration's failure can be told from the others' at a glance.
 """
 
 from __future__ import annotations
@@ -74,4 +80,51 @@ def write_diagnostics(runset: RunSet, out_dir: Path, window: int = 1) -> list[Pa
     paths = []
     for row in runset.rows:
         paths += save(task_figure(runset, row, window), out_dir, f"diagnostics_{file_stem(row)}")
+    return paths
+
+
+#: (eval.csv column, panel title) of the B2PD figure, in order.
+B2PD_PANELS = (
+    ("alpha", "temperature alpha"),
+    ("actor_std", "policy std"),
+    ("prior_kl", "prior KL (sum over latents)"),
+    ("candidate_action_std", "candidates' action std"),
+    ("candidate_q_std", "candidates' Q std"),
+    ("anchor_positive_frac", "fraction of states the anchor wins"),
+    ("zeta_mean", "zeta mean"),
+    ("critic_q1", "Q1 on replay batches"),
+)
+
+
+def b2pd_figure(runset: RunSet, row: str, window: int = 1):
+    logged = [(column, title) for column, title in B2PD_PANELS
+              if any(column in run.eval and run.eval[column].notna().any() for run in runset.runs if run.row == row)]
+    palette = colours(runset.labels)
+    columns = min(4, max(1, len(logged)))
+    nrows = max(1, -(-len(logged) // columns))
+    fig, axes = plt.subplots(nrows, columns, figsize=(3.2 * columns, 2.8 * nrows), constrained_layout=True,
+                             squeeze=False)
+    agents = {}
+    for ax, (column, title) in zip(axes.flat, logged):
+        for label in runset.labels:
+            runs = runset.cell(row, label)
+            band = _band(runs, column, window) if runs else None
+            if band is not None:
+                plot_band(ax, band, "_", palette[label])
+                agents[label] = Line2D([], [], color=palette[label], label=f"{label} (n={len(runs)})")
+        ax.set_title(title, fontsize="medium")
+        frames_formatter(ax)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(logged):]:
+        ax.set_visible(False)
+    legend_below(fig, list(agents.values()))
+    fig.suptitle(row)
+    return fig
+
+
+def write_b2pd_diagnostics(runset: RunSet, out_dir: Path, window: int = 1) -> list[Path]:
+    """``b2pd_diagnostics_<task>.png`` and ``.pdf`` in ``out_dir`` for every task."""
+    paths = []
+    for row in runset.rows:
+        paths += save(b2pd_figure(runset, row, window), out_dir, f"b2pd_diagnostics_{file_stem(row)}")
     return paths
