@@ -75,12 +75,16 @@ def task_figure(runset: RunSet, row: str, window: int = 1):
     return fig
 
 
-def write_diagnostics(runset: RunSet, out_dir: Path, window: int = 1) -> list[Path]:
-    """``diagnostics_<task>.png`` and ``.pdf`` in ``out_dir`` for every task."""
+def _write(figure, runset: RunSet, out_dir: Path, window: int, prefix: str) -> list[Path]:
     paths = []
     for row in runset.rows:
-        paths += save(task_figure(runset, row, window), out_dir, f"diagnostics_{file_stem(row)}")
+        paths += save(figure(runset, row, window), out_dir, f"{prefix}_{file_stem(row)}")
     return paths
+
+
+def write_diagnostics(runset: RunSet, out_dir: Path, window: int = 1) -> list[Path]:
+    """``diagnostics_<task>.png`` and ``.pdf`` in ``out_dir`` for every task."""
+    return _write(task_figure, runset, out_dir, window, "diagnostics")
 
 
 #: (eval.csv column, panel title) of the B2PD figure, in order.
@@ -124,7 +128,4 @@ def b2pd_figure(runset: RunSet, row: str, window: int = 1):
 
 def write_b2pd_diagnostics(runset: RunSet, out_dir: Path, window: int = 1) -> list[Path]:
     """``b2pd_diagnostics_<task>.png`` and ``.pdf`` in ``out_dir`` for every task."""
-    paths = []
-    for row in runset.rows:
-        paths += save(b2pd_figure(runset, row, window), out_dir, f"b2pd_diagnostics_{file_stem(row)}")
-    return paths
+    return _write(b2pd_figure, runset, out_dir, window, "b2pd_diagnostics")
