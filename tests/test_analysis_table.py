@@ -99,6 +99,17 @@ def test_variants_become_labels_and_shared_options_are_noted(tmp_path):
     assert table.b2pd_pairs(runs.labels) == [("b2pd_sac", "sac"), ("b2pd_sac [agent.xi=0]", "sac")]
 
 
+def test_labels_by_folder_name_a_studys_configurations(tmp_path, capsys):
+    make_run(tmp_path, "toy", "b2pd_sac", 1, [1.0], suite="toy", variant=("agent.xi=0", "agent.eta=0"))
+    make_run(tmp_path, "toy", "b2pd_sac", 2, [3.0], suite="toy", variant=("agent.xi=0", "agent.eta=0"))
+    make_run(tmp_path, "toy", "sac", 1, [3.0], suite="toy")
+    runs = find_runs([tmp_path], labels="folder")
+    assert runs.labels == ["b2pd_sac_state,agent.xi=0,agent.eta=0", "sac_state"]
+    assert [r.seed for r in runs.cell("toy", "b2pd_sac_state,agent.xi=0,agent.eta=0")] == [1, 2]
+    assert main(["table", str(tmp_path), "--labels", "folder", "--no-aggregates"]) == 0
+    assert "| toy | 2.0" in capsys.readouterr().out
+
+
 def test_duplicate_runs_keep_the_one_with_most_evaluations(tmp_path):
     make_run(tmp_path / "a", "toy", "sac", 1, [1.0, 2.0], suite="toy")
     make_run(tmp_path / "b", "toy", "sac", 1, [5.0], suite="toy")

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from pixel_b2pd.analysis.runs import NoRunsError, find_runs
+from pixel_b2pd.analysis.runs import LABELS, NoRunsError, find_runs
 
 
 def _score_range(text: str) -> tuple[str, tuple[float, float]]:
@@ -21,7 +21,7 @@ def _score_range(text: str) -> tuple[str, tuple[float, float]]:
 def _table(args: argparse.Namespace) -> None:
     from pixel_b2pd.analysis import table
 
-    runset = find_runs(args.paths)
+    runset = find_runs(args.paths, labels=args.labels)
     print(table.report(runset, last=args.last, decimals=args.decimals, latex=args.latex,
                        aggregates=not args.no_aggregates, reps=args.reps, seed=args.seed,
                        score_ranges=dict(args.score_range)), end="")
@@ -40,33 +40,33 @@ def _curves(args: argparse.Namespace) -> None:
     from pixel_b2pd.analysis.curves import read_reference, write_curves
 
     references = [read_reference(path) for path in args.reference]
-    _report_paths(write_curves(find_runs(args.paths), _out_dir(args), args.smooth, references))
+    _report_paths(write_curves(find_runs(args.paths, labels=args.labels), _out_dir(args), args.smooth, references))
 
 
 def _diagnostics(args: argparse.Namespace) -> None:
     from pixel_b2pd.analysis.diagnostics import write_diagnostics
 
-    _report_paths(write_diagnostics(find_runs(args.paths), _out_dir(args), args.smooth))
+    _report_paths(write_diagnostics(find_runs(args.paths, labels=args.labels), _out_dir(args), args.smooth))
 
 
 def _b2pd_diagnostics(args: argparse.Namespace) -> None:
     from pixel_b2pd.analysis.diagnostics import write_b2pd_diagnostics
 
-    _report_paths(write_b2pd_diagnostics(find_runs(args.paths), _out_dir(args), args.smooth))
+    _report_paths(write_b2pd_diagnostics(find_runs(args.paths, labels=args.labels), _out_dir(args), args.smooth))
 
 
 def _toy_heatmap(args: argparse.Namespace) -> None:
     from pixel_b2pd.analysis.toy_heatmap import write_toy_heatmap
 
     labels = args.agents.split(",") if args.agents else None
-    _report_paths(write_toy_heatmap(find_runs(args.paths), _out_dir(args), args.checkpoints, labels,
-                                    args.bandwidth))
+    _report_paths(write_toy_heatmap(find_runs(args.paths, labels=args.labels), _out_dir(args), args.checkpoints,
+                                    labels, args.bandwidth))
 
 
 def _runtime(args: argparse.Namespace) -> None:
     from pixel_b2pd.analysis.runtime import runtime_table
 
-    print(runtime_table(find_runs(args.paths), args.decimals, args.latex), end="")
+    print(runtime_table(find_runs(args.paths, labels=args.labels), args.decimals, args.latex), end="")
 
 
 def _precision(args: argparse.Namespace) -> None:
@@ -91,6 +91,8 @@ def parser() -> argparse.ArgumentParser:
     table = commands.add_parser("table", help="results table (mean ± 95%% CI) and rliable aggregates")
     table.add_argument("paths", nargs="+", type=Path, help="sweep folders, runs/ folders or run directories")
     table.add_argument("--latex", action="store_true", help="LaTeX (booktabs) instead of Markdown")
+    table.add_argument("--labels", choices=LABELS, default="variant",
+                       help="columns by agent and options (variant) or by the run's parent folder (folder)")
     table.add_argument("--last", type=int, default=10, help="evaluations averaged into a run's score (10)")
     table.add_argument("--decimals", type=int, default=1)
     table.add_argument("--no-aggregates", action="store_true", help="only the per-task table")
@@ -104,6 +106,8 @@ def parser() -> argparse.ArgumentParser:
         command = commands.add_parser(name, help=help)
         command.add_argument("paths", nargs="+", type=Path, help="sweep folders, runs/ folders or run directories")
         command.add_argument("--out", type=Path, default=None, help="output folder (default: <first path>/figures)")
+        command.add_argument("--labels", choices=LABELS, default="variant",
+                             help="curves by agent and options (variant) or by the run's parent folder (folder)")
         command.set_defaults(run=run)
         return command
 
@@ -131,6 +135,7 @@ def parser() -> argparse.ArgumentParser:
     runtime.add_argument("paths", nargs="+", type=Path)
     runtime.add_argument("--latex", action="store_true")
     runtime.add_argument("--decimals", type=int, default=2)
+    runtime.add_argument("--labels", choices=LABELS, default="variant")
     runtime.set_defaults(run=_runtime)
 
     precision = commands.add_parser("precision", help="a run's TD targets and B2PD comparisons under bf16 vs fp32")

@@ -140,8 +140,16 @@ class RunSet:
         return lines
 
 
-def find_runs(paths: list[Path] | list[str], require_evals: bool = True) -> RunSet:
-    """Every run below ``paths``, labelled; runs without evaluations are set aside when ``require_evals``."""
+LABELS = ("variant", "folder")
+
+
+def find_runs(paths: list[Path] | list[str], require_evals: bool = True, labels: str = "variant") -> RunSet:
+    """Every run below ``paths``, labelled; runs without evaluations are set aside when ``require_evals``.
+
+    ``labels="variant"`` labels a run by its agent and distinguishing options;
+    ``"folder"`` by the name of the folder that holds it (a study's
+    ``<configuration>/s<seed>`` layout), for options too many to read as a label.
+    """
     found: dict[Path, Run] = {}
     for root in map(Path, paths):
         if not root.exists():
@@ -157,7 +165,7 @@ def find_runs(paths: list[Path] | list[str], require_evals: bool = True) -> RunS
             "writes (or Hydra's .hydra/config.yaml). Point at a sweep folder such as multirun/<date>/<time>."
         )
     runs = list(found.values())
-    _label(runs)
+    _label(runs, by_folder=labels == "folder")
     with_evals = [r for r in runs if not r.eval.empty] if require_evals else runs
     without = [r for r in runs if r not in with_evals]
     kept: dict[tuple, Run] = {}
@@ -177,11 +185,12 @@ def _common_variant(runs: list[Run]) -> tuple[str, ...]:
     return tuple(sorted(option for option, n in counts.items() if n == len(runs)))
 
 
-def _label(runs: list[Run]) -> None:
-    """Column labels (agent + distinguishing options) and row names (task, + obs type when mixed)."""
+def _label(runs: list[Run], by_folder: bool = False) -> None:
+    """Column labels (agent + distinguishing options, or the parent folder) and row names (task, + obs type when mixed)."""
     common = set(_common_variant(runs))
     several_obs = len({run.obs for run in runs}) > 1
     for run in runs:
         distinguishing = [option for option in run.variant if option not in common]
-        run.label = run.agent + (f" [{' '.join(distinguishing)}]" if distinguishing else "")
+        run.label = run.path.parent.name if by_folder else \
+            run.agent + (f" [{' '.join(distinguishing)}]" if distinguishing else "")
         run.row = f"{run.task} ({run.obs})" if several_obs else run.task
