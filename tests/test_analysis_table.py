@@ -110,6 +110,26 @@ def test_labels_by_folder_name_a_studys_configurations(tmp_path, capsys):
     assert "| toy | 2.0" in capsys.readouterr().out
 
 
+def test_transposed_table_of_a_logged_column(tmp_path, capsys):
+    for seed, std in ((1, [0.5, 0.3]), (2, [0.5, 0.5])):
+        make_run(tmp_path, "toy", "sac", seed, [1.0, 2.0], suite="toy", eval_columns={"actor_std": std})
+        make_run(tmp_path, "cartpole_swingup", "sac", seed, [5.0, 9.0], eval_columns={"actor_std": [0.2, 0.2]})
+    make_run(tmp_path, "toy", "b2pd_sac", 1, [7.0, 8.0], suite="toy")
+    runs = find_runs([tmp_path])
+    assert runs.cell("toy", "sac")[0].score(1, "actor_std") == 0.3
+    assert math.isnan(runs.cell("toy", "b2pd_sac")[0].score(1, "actor_std")), "a column the run did not log"
+    text = table.score_table(runs, last=1, decimals=2, column="actor_std", transpose=True)
+    lines = text.splitlines()
+    assert lines[2] == "| configuration | cartpole_swingup | toy |"
+    assert lines[4] == "| b2pd_sac | missing | missing |"
+    assert lines[5].startswith("| sac | 0.20 ± 0.00 (n=2) | 0.40 ± ") and "**" not in "".join(lines[2:]), "no best"
+    assert "mean actor_std of each run's last 1" in lines[0]
+    returns = table.score_table(runs, last=1, transpose=True).splitlines()
+    assert returns[4] == "| b2pd_sac | missing | **8.0 (n=1)** |" and returns[5].startswith("| sac | **9.0")
+    assert main(["table", str(tmp_path), "--column", "actor_std", "--transpose", "--last", "1"]) == 0
+    assert "Aggregates" not in capsys.readouterr().out, "aggregates are of returns only"
+
+
 def test_duplicate_runs_keep_the_one_with_most_evaluations(tmp_path):
     make_run(tmp_path / "a", "toy", "sac", 1, [1.0, 2.0], suite="toy")
     make_run(tmp_path / "b", "toy", "sac", 1, [5.0], suite="toy")

@@ -24,7 +24,7 @@ def _table(args: argparse.Namespace) -> None:
     runset = find_runs(args.paths, labels=args.labels)
     print(table.report(runset, last=args.last, decimals=args.decimals, latex=args.latex,
                        aggregates=not args.no_aggregates, reps=args.reps, seed=args.seed,
-                       score_ranges=dict(args.score_range)), end="")
+                       score_ranges=dict(args.score_range), column=args.column, transpose=args.transpose), end="")
 
 
 def _out_dir(args: argparse.Namespace) -> Path:
@@ -91,6 +91,9 @@ def parser() -> argparse.ArgumentParser:
     table = commands.add_parser("table", help="results table (mean ± 95%% CI) and rliable aggregates")
     table.add_argument("paths", nargs="+", type=Path, help="sweep folders, runs/ folders or run directories")
     table.add_argument("--latex", action="store_true", help="LaTeX (booktabs) instead of Markdown")
+    table.add_argument("--column", default="episode_reward",
+                       help="the eval.csv column scored (default: the return; e.g. actor_std, prior_kl)")
+    table.add_argument("--transpose", action="store_true", help="a row per agent or configuration, a column per task")
     table.add_argument("--labels", choices=LABELS, default="variant",
                        help="columns by agent and options (variant) or by the run's parent folder (folder)")
     table.add_argument("--last", type=int, default=10, help="evaluations averaged into a run's score (10)")

@@ -56,9 +56,14 @@ class Run:
     def finished(self) -> bool:
         return bool(self.meta) and self.meta.get("status") == "finished"
 
-    def score(self, last: int) -> float:
-        """The run's score (SPEC section 7): the mean return of its last ``last`` evaluations."""
-        return float(self.eval["episode_reward"].tail(last).mean())
+    def score(self, last: int, column: str = "episode_reward") -> float:
+        """The run's score (SPEC section 7): the mean return of its last ``last`` evaluations.
+
+        Another eval.csv ``column`` is averaged over the last ``last`` evaluations that logged it (NaN if none).
+        """
+        if column not in self.eval:
+            return float("nan")
+        return float(self.eval[column].dropna().tail(last).mean())
 
 
 def _read_csv(path: Path) -> pd.DataFrame:

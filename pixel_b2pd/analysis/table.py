@@ -23,14 +23,15 @@ from pixel_b2pd.analysis.stats import (AGGREGATE_NAMES, Estimate, aggregate_metr
 LAST_EVALUATIONS = 10
 
 
-def cell_estimates(runset: RunSet, last: int = LAST_EVALUATIONS) -> dict[tuple[str, str], Estimate]:
+def cell_estimates(runset: RunSet, last: int = LAST_EVALUATIONS,
+                   column: str = "episode_reward") -> dict[tuple[str, str], Estimate]:
     """(row, label) -> mean and CI of the run scores; absent when the cell has no run."""
     estimates = {}
     for row in runset.rows:
         for label in runset.labels:
             runs = runset.cell(row, label)
             if runs:
-                estimates[row, label] = mean_ci([run.score(last) for run in runs])
+                estimates[row, label] = mean_ci([run.score(last, column) for run in runs])
     return estimates
 
 
@@ -46,14 +47,33 @@ def best_per_row(estimates: dict[tuple[str, str], Estimate], rows: list[str],
     return bold
 
 
-def score_table(runset: RunSet, last: int = LAST_EVALUATIONS, decimals: int = 1, latex: bool = False) -> str:
+def score_table(runset: RunSet, last: int = LAST_EVALUATIONS, decimals: int = 1, latex: bool = False,
+                column: str = "episode_reward", transpose: bool = False) -> str:
+    """A row per task and a column per label, or with ``transpose`` a row per label and a column per task.
+
+    ``column`` is the eval.csv column scored (the return by default; any
+    logged diagnostic, e.g. ``actor_std``, averaged over the same evaluations).
+    """
     rows, labels = runset.rows, runset.labels
-    estimates = cell_estimates(runset, last)
+    estimates = cell_estimates(runset, last, column)
+    what = "return" if column == "episode_reward" else f"{column}"
+    caption = (f"Score = mean {what} of each run's last {last} evaluations; mean ± 95% CI across seeds "
+               "(Student t, n-1 degrees of freedom), (n) = seeds" +
+               ("; best mean per {} in bold." if column == "episode_reward" else "."))
+    if transpose:
+        body = [[label] + [format_estimate(estimates.get((row, label)), decimals, latex) for row in rows]
+                for label in labels]
+        bold = set()   # the best mean of each task's column
+        for j, row in enumerate(rows, start=1):
+            means = {i: estimates[row, label].mean for i, label in enumerate(labels) if (row, label) in estimates}
+            if means:
+                bold |= {(i, j) for i, mean in means.items() if mean == max(means.values())}
+        return render(["configuration", *rows], body, latex, bold if column == "episode_reward" else set(),
+                      caption.format("task"))
     body = [[row] + [format_estimate(estimates.get((row, label)), decimals, latex) for label in labels]
             for row in rows]
-    caption = (f"Score = mean return of each run's last {last} evaluations; mean ± 95% CI across seeds "
-               "(Student t, n-1 degrees of freedom), (n) = seeds; best mean per row in bold.")
-    return render(["task", *labels], body, latex, best_per_row(estimates, rows, labels), caption)
+    bold = best_per_row(estimates, rows, labels) if column == "episode_reward" else set()
+    return render(["task", *labels], body, latex, bold, caption.format("row"))
 
 
 @dataclass
@@ -134,9 +154,11 @@ def aggregates_section(runset: RunSet, last: int = LAST_EVALUATIONS, reps: int =
 
 def report(runset: RunSet, last: int = LAST_EVALUATIONS, decimals: int = 1, latex: bool = False,
            aggregates: bool = True, reps: int = 2000, seed: int = 0,
-           score_ranges: dict[str, tuple[float, float]] | None = None) -> str:
-    """The score table, the aggregates and the notes on what was left out, as printed by the CLI."""
-    parts = [score_table(runset, last, decimals, latex)]
+           score_ranges: dict[str, tuple[float, float]] | None = None, column: str = "episode_reward",
+           transpose: bool = False) -> str:
+    """The score table, the aggregates (of returns only) and the notes on what was left out, as printed by the CLI."""
+    parts = [score_table(runset, last, decimals, latex, column, transpose)]
+    aggregates = aggregates and column == "episode_reward"
     short = [run for run in runset.runs if len(run.eval) < last]
     if short:
         parts.append(note(f"{len(short)} run(s) have fewer than {last} evaluations; their score averages all "
