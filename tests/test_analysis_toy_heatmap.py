@@ -66,3 +66,29 @@ def test_heatmap_without_trajectories_says_how_to_record_them(tmp_path):
     make_run(tmp_path, "toy", "sac", 1, [0.0], suite="toy")
     with pytest.raises(NoTrajectoriesError, match="trajectory_checkpoints="):
         write_toy_heatmap(find_runs([tmp_path]), tmp_path / "figs")
+
+
+def test_bump_at_names_the_bump_within_two_widths():
+    points = np.array([[1.0, 1.0], [5.0, 5.0], [5.9, 5.0], [4.1, 4.6], [0.0, 6.0]])
+    assert toy.bump_at(points).tolist() == [toy.TRAP, toy.GOAL, toy.GOAL, toy.GOAL, -1]
+    assert toy.BUMPS[toy.GOAL].height == max(b.height for b in toy.BUMPS)
+
+
+def test_endings_table_fraction_of_each_seeds_episodes_at_goal_and_trap(tmp_path, capsys):
+    for seed, goal_episodes in ((1, 2), (2, 4)):
+        run = make_run(tmp_path, "toy", "b2pd_sac", seed, [0.0], suite="toy")
+        ends = np.array([[5.0, 5.0]] * goal_episodes + [[1.0, 1.0]] * (5 - goal_episodes - 1) + [[3.0, 0.0]])
+        states = np.repeat(ends, 3, axis=0).astype(np.float32)   # 5 episodes of 3 states each
+        (run / "trajectories").mkdir()
+        np.savez(run / "trajectories" / "frame_30000.npz", states=states, episode=np.repeat(np.arange(5), 3),
+                 rewards=np.zeros(5), frame=30000, step=30000, policy="explore")
+    from pixel_b2pd.analysis.toy_heatmap import endings_table
+
+    lines = endings_table(find_runs([tmp_path]), [30_000, 50_000]).splitlines()
+    assert lines[0] == "| configuration | goal at 30k | trap at 30k | goal at 50k | trap at 50k |"
+    goal, trap = lines[2].split(" | ")[1:3]
+    assert goal.startswith("0.60 ± ") and goal.endswith("(n=2)")   # seeds 0.4 and 0.8
+    assert trap.startswith("0.20 ± "), "seeds 0.4 and 0.0"
+    assert lines[2].endswith("| missing | missing |")
+    assert main(["toy-heatmap", str(tmp_path), "--checkpoints", "30000", "--endings", "--out", str(tmp_path / "f")]) == 0
+    assert "| b2pd_sac | 0.60" in capsys.readouterr().out

@@ -59,8 +59,12 @@ def _toy_heatmap(args: argparse.Namespace) -> None:
     from pixel_b2pd.analysis.toy_heatmap import write_toy_heatmap
 
     labels = args.agents.split(",") if args.agents else None
-    _report_paths(write_toy_heatmap(find_runs(args.paths, labels=args.labels), _out_dir(args), args.checkpoints,
-                                    labels, args.bandwidth))
+    runset = find_runs(args.paths, labels=args.labels)
+    _report_paths(write_toy_heatmap(runset, _out_dir(args), args.checkpoints, labels, args.bandwidth))
+    if args.endings:
+        from pixel_b2pd.analysis.toy_heatmap import endings_table
+
+        print(endings_table(runset, args.checkpoints), end="")
 
 
 def _runtime(args: argparse.Namespace) -> None:
@@ -133,6 +137,8 @@ def parser() -> argparse.ArgumentParser:
                      help="frames of the columns (default 30000,50000,100000,150000,200000)")
     toy.add_argument("--agents", default=None, help="rows, in order, comma-separated (default: every agent)")
     toy.add_argument("--bandwidth", type=float, default=None, help="KDE bandwidth in state units (default: Scott)")
+    toy.add_argument("--endings", action="store_true",
+                     help="also print the fraction of each seed's episodes ending at the goal and at the trap")
 
     runtime = commands.add_parser("runtime", help="training hours per 1M frames per agent and device")
     runtime.add_argument("paths", nargs="+", type=Path)

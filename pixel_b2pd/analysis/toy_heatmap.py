@@ -48,6 +48,46 @@ def trajectory_states(runset: RunSet, checkpoints) -> dict[str, dict[int, np.nda
             for label, by_checkpoint in states.items()}
 
 
+def episode_endings(runset: RunSet, checkpoints) -> dict[str, dict[int, list[np.ndarray]]]:
+    """label -> checkpoint -> per seed, the bump (index into toy.BUMPS, -1 for none) where each episode ended."""
+    from pixel_b2pd.envs import toy
+
+    endings: dict[str, dict[int, list[np.ndarray]]] = {}
+    for run in sorted(runset.runs, key=lambda r: r.seed):
+        for checkpoint in checkpoints:
+            path = run.path / "trajectories" / f"frame_{checkpoint}.npz"
+            if path.exists():
+                with np.load(path) as data:
+                    episode = data["episode"]
+                    last = np.flatnonzero(np.r_[episode[1:] != episode[:-1], True])
+                    ends = toy.bump_at(data["states"][last, :2])
+                endings.setdefault(run.label, {}).setdefault(checkpoint, []).append(ends)
+    return endings
+
+
+def endings_table(runset: RunSet, checkpoints, decimals: int = 2) -> str:
+    """Markdown: per label and checkpoint, the fraction of a seed's episodes ending at the goal and at the trap.
+
+    Mean ± 95% Student-t CI over seeds (n = seeds), each seed's fraction over its recorded episodes.
+    """
+    from pixel_b2pd.analysis.render import format_estimate
+    from pixel_b2pd.analysis.stats import mean_ci
+    from pixel_b2pd.envs import toy
+
+    endings = episode_endings(RunSet([run for run in runset.runs if run.task == "toy"]), checkpoints)
+    header = ["configuration"] + [f"{where} at {c / 1000:g}k" for c in checkpoints for where in ("goal", "trap")]
+    lines = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * (len(header) - 1)]
+    for label in sorted(endings):
+        cells = []
+        for checkpoint in checkpoints:
+            seeds = endings[label].get(checkpoint, [])
+            for bump in (toy.GOAL, toy.TRAP):
+                estimate = mean_ci([float((ends == bump).mean()) for ends in seeds]) if seeds else None
+                cells.append(format_estimate(estimate, decimals, latex=False))
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def density(states: np.ndarray, low: float, high: float, resolution: int = RESOLUTION,
             bandwidth: float | None = None) -> np.ndarray:
     """Binned Gaussian KDE of 2-D ``states`` on a ``resolution`` x ``resolution`` grid, ``[y, x]``, max 1."""

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Copy what the study's tables and figures are made from (config.yaml, eval.csv, train.csv, meta.json, the toy
+# trajectories) out of a stage's output folder into this repository. Usage: bash collect.sh OUT_DIR STAGE
+set -euo pipefail
+src=${1:?usage: collect.sh OUT_DIR STAGE}
+dst="$(dirname "$0")/${2:?usage: collect.sh OUT_DIR STAGE}"
+cd "$src"
+find . -name config.yaml -path '*/s*/config.yaml' | while read -r config; do
+  run=$(dirname "$config")
+  mkdir -p "$dst/$run"
+  cp "$run"/{config.yaml,eval.csv,train.csv,meta.json} "$dst/$run/"
+  [ -d "$run/trajectories" ] && cp -r "$run/trajectories" "$dst/$run/"
+done
