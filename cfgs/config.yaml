@@ -71,7 +71,7 @@ hydra:
   sweep:
     dir: multirun/${now:%Y.%m.%d}/${now:%H%M%S}
     # <task>/<agent>_<obs>[,<option>=<value>...]/s<seed>: the options this sweep varies, other than
-    # exclude_keys below, name their own folders (agent.xi=0,0.1 -> drqv2_pixels,agent.xi=0 and ...=0.1).
+    # exclude_keys below, name their own folders (agent.b2pd.xi=0,0.1 -> b2pd_drqv2_pixels,agent.b2pd.xi=0 and ...=0.1).
     subdir: ${task.name}/${agent.name}_${obs.type}${sweep_variant:}/s${seed}
   job:
     chdir: false

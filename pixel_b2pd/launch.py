@@ -54,7 +54,7 @@ def sweep_variant(*, _root_: DictConfig) -> str:
 
 
 def job_variant() -> list[str]:
-    """The job's command-line overrides that change the experiment, e.g. ``["agent.xi=0"]``.
+    """The job's command-line overrides that change the experiment, e.g. ``["agent.b2pd.xi=0"]``.
 
     Those are the overrides Hydra's ``override_dirname`` keeps: the keys in
     ``hydra.job.config.override_dirname.exclude_keys`` (cfgs/config.yaml:

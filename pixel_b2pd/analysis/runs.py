@@ -4,7 +4,7 @@ A run is a folder with a ``config.yaml`` (the resolved config the trainer
 writes) or, for a run that died before writing it, Hydra's
 ``.hydra/config.yaml``. Its identity (task, agent, observation type, seed)
 comes from that config; its *variant* (the command-line options that made it
-differ from the defaults, e.g. ``agent.xi=0``) from ``meta.json``. Runs are
+differ from the defaults, e.g. ``agent.b2pd.xi=0``) from ``meta.json``. Runs are
 grouped into table rows by task (and observation type when a set mixes
 them) and into columns by *label*: the agent's name, plus the variant
 options that not all runs share.
