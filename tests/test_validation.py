@@ -79,6 +79,20 @@ def test_b2pd_options_are_checked():
         assert text in message
 
 
+def test_the_readings_of_b2pd_and_the_temperature_are_checked_before_anything_is_built():
+    message = problems("agent=b2pd_sac", "agent.b2pd.distill=l2", "agent.b2pd.target_noise=sdaa",
+                       "agent.b2pd.zeta_norm=all", "agent.b2pd.policy_action=mode", "agent.b2pd.kl_reduction=max",
+                       "agent.b2pd.anchor_eps=0", "agent.b2pd.anchor_std=-1", "agent.b2pd.latent_clip=0",
+                       "agent.learn_temperature=maybe")
+    for text in ("agent.b2pd.distill='l2'", "one of nll, kl_sg, rkl, mse, mse_sample",
+                 "agent.b2pd.target_noise='sdaa'", "one of sda, gaussian, linear_decay, none",
+                 "agent.b2pd.zeta_norm='all'", "agent.b2pd.policy_action='mode'", "agent.b2pd.kl_reduction='max'",
+                 "agent.b2pd.anchor_eps=0", "agent.b2pd.anchor_std=-1", "agent.b2pd.latent_clip=0",
+                 "null or a number > 0", "agent.learn_temperature='maybe'"):
+        assert text in message, text
+    validate(compose_config(*STATE, "agent=b2pd_sac", "agent.b2pd.latent_clip=null", "agent.b2pd.distill=rkl"))
+
+
 def test_new_agent_options_are_checked_by_their_name_pattern():
     cfg = compose_config(*STATE)
     with open_dict(cfg.agent):   # options a new backbone might add
