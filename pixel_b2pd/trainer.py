@@ -141,6 +141,7 @@ class Workspace:
         total_reward, total_steps = 0.0, 0
         q_bias = QBias(self.agent, cfg.discount, cfg.q_bias_tail_weight) if cfg.q_bias else None
         for episode in range(cfg.num_eval_episodes):
+            self._show_phase(f"eval {episode + 1}/{cfg.num_eval_episodes}")
             time_step = self.eval_env.reset()
             self.video.init(self.eval_env, enabled=episode == 0)
             while not time_step.last:
@@ -191,6 +192,11 @@ class Workspace:
         if row.get("critic_loss") is not None:
             parts.append(f"critic_loss {row['critic_loss']:.3g}")
         self._say(" | ".join(parts))
+
+    def _show_phase(self, phase: str) -> None:
+        """Name what the run is doing in the progress bar (an evaluation at frame 0 takes minutes on pixels)."""
+        if self._progress is not None and self._progress.desc != phase:
+            self._progress.set_description_str(phase, refresh=self._progress_is_live)
 
     def _say(self, message: str) -> None:
         if self._progress is not None:
@@ -335,9 +341,11 @@ class Workspace:
         if cfg.progress_bar:
             from tqdm import tqdm
 
+            self._progress_is_live = sys.stderr.isatty()
             self._progress = tqdm(total=cfg.num_train_frames, initial=self.global_frame, unit="frame",
                                   dynamic_ncols=True, file=sys.stderr, smoothing=0.05,
-                                  mininterval=0.5 if sys.stderr.isatty() else 60.0)
+                                  mininterval=0.5 if self._progress_is_live else 60.0)
+        updates_at, updates_clock = self.agent.num_updates, time.time()
         episode = self._start_episode()
         clock = time.time()
         status = "failed"
@@ -350,6 +358,7 @@ class Workspace:
                     if not self._evaluate_if_due(signals):
                         continue   # interrupted: the signal is handled first, the evaluation redone later
                     clock = time.time()   # evaluation time is not training time
+                    self._show_phase("seed" if self.global_step < seed_steps else "train")
 
                     action = self.agent.act(episode.time_step.observation, self.global_step, eval_mode=False)
                     if self.global_step >= seed_steps and self.global_step % self.agent.update_every_steps == 0:
@@ -365,8 +374,15 @@ class Workspace:
                     clock = now
                     if self._progress is not None:
                         self._progress.update(repeat)
-                        if self.last_eval_return is not None and self.global_step % 50 == 0:
-                            self._progress.set_postfix(eval_return=f"{self.last_eval_return:.1f}", refresh=False)
+                        if self.global_step % 50 == 0:
+                            postfix = {}
+                            if self.last_eval_return is not None:
+                                postfix["eval_return"] = f"{self.last_eval_return:.1f}"
+                            if self.agent.num_updates > updates_at:
+                                rate = (self.agent.num_updates - updates_at) / max(now - updates_clock, 1e-9)
+                                postfix["updates/s"] = f"{rate:.1f}"
+                                updates_at, updates_clock = self.agent.num_updates, now
+                            self._progress.set_postfix(postfix, refresh=False)
 
                     if time_step.last:
                         self._end_episode(episode, train_metrics)

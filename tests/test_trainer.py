@@ -121,3 +121,27 @@ def test_resume_alone_continues_the_run_with_the_options_it_was_started_with(tmp
     config = OmegaConf.load(tmp_path / "config.yaml")
     assert (config.task.name, config.obs.type, config.batch_size) == ("cartpole_swingup", "state", 8)
     assert [int(r["frame"]) for r in read_csv(tmp_path / "eval.csv")] == [0, 60, 120]
+
+
+def test_the_progress_bar_names_each_phase_and_shows_updates_per_second(tmp_path, monkeypatch):
+    import tqdm
+
+    phases, postfixes = [], []
+
+    class Recording(tqdm.tqdm):
+        def set_description_str(self, desc=None, refresh=True):
+            phases.append(desc)
+            super().set_description_str(desc, refresh)
+
+        def set_postfix(self, ordered_dict=None, refresh=True, **kwargs):
+            postfixes.append(dict(ordered_dict or {}))
+            super().set_postfix(ordered_dict, refresh, **kwargs)
+
+    monkeypatch.setattr(tqdm, "tqdm", Recording)
+    workspace = state_workspace(tmp_path / "run", "progress_bar=true", "num_eval_episodes=2", "num_train_frames=120",
+                                "eval_every_frames=120")
+    workspace.train()
+    assert phases[:4] == ["eval 1/2", "eval 2/2", "seed", "train"]
+    assert phases[-2:] == ["eval 1/2", "eval 2/2"], "the evaluation at the end of the budget"
+    assert any("updates/s" in p and float(p["updates/s"]) > 0 for p in postfixes)
+    assert any("eval_return" in p for p in postfixes)
