@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Runs one stage of the B2PD study (docs/results/b2pd_study.md), two runs at a time on one thread each.
+# Usage: bash study.sh STAGE_FILE OUT_DIR [SEEDS...]   (default seeds 1 2 3)
+# STAGE_FILE: a line "common: <overrides of every run>", a line "frames: <num_train_frames>", then one line per
+# configuration, "<name> <overrides>"; $VARIABLES defined by "set NAME <overrides>" lines expand in the later
+# lines; '#' starts a comment. Runs go to OUT_DIR/<name>/s<seed>; a run whose eval.csv already reaches the
+# budget is skipped, so a stopped stage resumes by running the same command again.
+set -euo pipefail
+stage=${1:?usage: study.sh STAGE_FILE OUT_DIR [SEEDS...]}
+out=${2:?usage: study.sh STAGE_FILE OUT_DIR [SEEDS...]}
+shift 2
+seeds=${*:-1 2 3}
+declare -A vars
+common="" frames="" configs=()
+while read -r first rest; do
+  [[ -z "$first" || "$first" == \#* ]] && continue
+  for name in "${!vars[@]}"; do rest=${rest//\$$name/${vars[$name]}}; done
+  case "$first" in
+    common:) common=$rest ;;
+    frames:) frames=$rest ;;
+    set) read -r name value <<<"$rest"; vars[$name]=$value ;;
+    *) configs+=("$first $rest") ;;
+  esac
+done < "$stage"
+[ -n "$frames" ] || { echo "$stage has no 'frames:' line" >&2; exit 2; }
+cd "$(dirname "$0")/../../.."
+mkdir -p "$out"
+for seed in $seeds; do
+  for config in "${configs[@]}"; do
+    read -r name overrides <<<"$config"
+    dir="$out/$name/s$seed"
+    [ -f "$dir/eval.csv" ] && grep -q "^$frames," "$dir/eval.csv" && continue
+    echo "python train.py $common num_train_frames=$frames seed=$seed $overrides hydra.run.dir=$dir > $out/$name.s$seed.log 2>&1"
+  done
+done | xargs -P 2 -I{} bash -c "{}"
