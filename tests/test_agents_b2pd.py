@@ -405,6 +405,7 @@ def test_every_backbone_has_its_b2pd_agent():
     assert {f"b2pd_{b}" for b in backbones} == set(B2PD_AGENTS)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("agent", B2PD_AGENTS)
 @pytest.mark.parametrize("obs", ["state", "pixels"])
 def test_without_its_terms_b2pd_updates_the_critic_and_actor_exactly_as_its_backbone(agent, obs):
@@ -454,6 +455,7 @@ def test_b2pd_metrics_are_logged_each_update(agent):
     assert all(math.isfinite(v) for v in metrics.values())
 
 
+@pytest.mark.slow
 def test_prior_updates_encoder_lets_the_prior_train_the_encoder():
     batch = batch_for("pixels")
     changed = {}
@@ -506,6 +508,7 @@ DIVERSE_PRIOR = ("agent.b2pd.latent_clip=null", "agent.b2pd.kl_reduction=mean", 
                  "agent.b2pd.q_normalize=true")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("prior, diverse", [(COLLAPSING_PRIOR, False), (DIVERSE_PRIOR, True)],
                          ids=["elbo_clipped", "bcq_weighted_unclipped"])
 def test_the_priors_candidates_stay_diverse_in_training_only_without_the_collapse(tmp_path, prior, diverse):

@@ -6,6 +6,8 @@ from conftest import STATE_TINY, state_workspace
 from pixel_b2pd.analysis.__main__ import main
 from pixel_b2pd.analysis.precision import MODES, load_run, measure
 
+pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
+
 
 @pytest.fixture(scope="module")
 def b2pd_run(tmp_path_factory):

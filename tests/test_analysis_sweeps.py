@@ -4,9 +4,13 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from conftest import REPO, TINY
 from pixel_b2pd.analysis import table
 from pixel_b2pd.analysis.runs import find_runs
+
+pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
 
 STATE = ("task=cartpole_swingup", "agent=drqv2", "obs=state", *TINY)
 

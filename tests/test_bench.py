@@ -174,6 +174,7 @@ def test_compare_and_plot_commands_on_files(tmp_path, capsys):
         main(["compare", str(tmp_path / "bad.jsonl"), "--by", "precision"])
 
 
+@pytest.mark.slow
 def test_sweep_command_measures_each_configuration_in_its_own_process(tmp_path):
     output = tmp_path / "sweep.jsonl"
     result = subprocess.run([sys.executable, "-m", "pixel_b2pd.bench", "sweep", "--output", str(output), *STATE,

@@ -40,6 +40,7 @@ def test_state_mode_uses_action_repeat_one_and_no_frame_stack():
     OmegaConf.resolve(cfg)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("override, group", [("task=walker_wlak", "task"), ("agent=drq", "agent"),
                                              ("obs=rgb", "obs")])
 def test_unknown_names_fail_at_once_listing_valid_ones(override, group):

@@ -126,6 +126,7 @@ def robot_pixels(frame: np.ndarray) -> int:
     return int(((red > green + 25) & (red > blue + 40)).sum())
 
 
+@pytest.mark.slow
 def test_mujoco_pixels_track_the_robot_as_gymnasium_renders_its_track_camera(gl):
     env = make_env("mujoco", "hopper", "pixels", seed=3, action_repeat=1, frame_stack=1, render_size=48)
     reference = gymnasium.make("Hopper-v5", render_mode="rgb_array", width=48, height=48, camera_name="track")

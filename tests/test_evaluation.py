@@ -76,6 +76,7 @@ def test_agent_q_value_is_the_min_of_the_twin_critics():
 TOY = ("task=toy", "obs=state", *TINY, "num_train_frames=180", "q_bias_tail_weight=1.0")
 
 
+@pytest.mark.slow
 def test_trajectories_at_checkpoints_leave_the_training_run_unchanged(tmp_path):
     with_trajectories, without = tmp_path / "with", tmp_path / "without"
     run_train(with_trajectories, *TOY, "trajectory_checkpoints=[0,90]", "trajectory_episodes=3")

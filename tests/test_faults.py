@@ -1,10 +1,13 @@
 """Kill -9 at random moments and resume: no duplicated or missing log rows, at most one snapshot interval lost."""
 
 import numpy as np
+import pytest
 
 from conftest import read_csv
 from pixel_b2pd import snapshot as snap
 from pixel_b2pd.faults import kill_and_resume, log_problems, replay_from_snapshot
+
+pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
 
 # 50-frame episodes and a snapshot every 100 frames: snapshots land on episode ends, every 100 frames exactly.
 RUN = ("task=cartpole_swingup", "obs=state", "agent.hidden_dim=32", "batch_size=16", "max_episode_frames=50",

@@ -19,6 +19,8 @@ from pixel_b2pd.faults import log_problems
 from pixel_b2pd.guard import (NonFiniteGuard, StopSignals, UpdateRollback, check_env_output, first_nonfinite,
                               nonfinite_parameters)
 
+pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
+
 
 class TinyAgent(nn.Module):
     """The parts of an agent the guard touches: modules with a buffer, and optimizers()."""

@@ -9,6 +9,8 @@ from omegaconf import DictConfig
 from conftest import REPO, compose_config, read_csv
 from pixel_b2pd.trainer import Workspace
 
+pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
+
 AGENTS = sorted(path.stem for path in (REPO / "cfgs" / "agent").glob("*.yaml"))
 # One task per simulator: cheap ones, and inverted_pendulum terminates early, so termination is exercised too.
 TASKS = {"dmc": "cartpole_swingup", "mujoco": "inverted_pendulum", "pybullet": "hopper_bullet", "toy": "toy"}

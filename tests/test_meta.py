@@ -3,8 +3,12 @@
 import datetime
 import json
 
+import pytest
+
 from conftest import TINY, run_train
 from pixel_b2pd.meta import git_state
+
+pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
 
 
 def test_meta_json_fields_and_a_resume_appending_a_session(tmp_path):

@@ -7,6 +7,8 @@ import pytest
 from conftest import REPO, TINY
 from pixel_b2pd.envs import rendering
 
+pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
+
 
 def test_unset_mujoco_gl_tries_egl_then_osmesa_and_explains_what_to_install(monkeypatch):
     tried = []

@@ -99,6 +99,7 @@ def test_a_new_run_never_takes_over_a_directory_with_a_snapshot_or_logs(finished
         train(logs_only)
 
 
+@pytest.mark.slow
 def test_resume_auto_continues_a_snapshot_or_starts_over(finished, tmp_path_factory):
     workspace = train(finished, "resume=auto", "num_train_frames=150")
     assert workspace.global_frame == 150
@@ -109,6 +110,7 @@ def test_resume_auto_continues_a_snapshot_or_starts_over(finished, tmp_path_fact
         ["30", "60", "90"], "the stale row was dropped"
 
 
+@pytest.mark.slow
 def test_a_requeued_submitit_job_resumes_its_own_snapshot_only(tmp_path, monkeypatch):
     monkeypatch.setattr(snap, "submitit_job_id", lambda: "4242_0")
     train(tmp_path)
@@ -126,6 +128,7 @@ def test_claim_rules_without_a_directory_to_take_over(tmp_path):
         snap.claim_run_dir(tmp_path, str(tmp_path), None)
 
 
+@pytest.mark.slow
 def test_a_failed_snapshot_write_warns_and_keeps_the_previous_snapshot(tmp_path, monkeypatch):
     original, calls = snap.atomic_save, []
 
@@ -145,6 +148,7 @@ def test_a_failed_snapshot_write_warns_and_keeps_the_previous_snapshot(tmp_path,
     assert [r["frame"] for r in read_csv(tmp_path / "train.csv")] == ["30", "60", "90"]
 
 
+@pytest.mark.slow
 def test_a_resume_from_a_snapshot_at_an_evaluation_frame_logs_that_evaluation_once(tmp_path, monkeypatch):
     # The run is "killed" right before its final snapshot: the snapshot of frame 60 is the last one.
     kept = tmp_path.parent / f"{tmp_path.name}_kept"

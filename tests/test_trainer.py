@@ -8,6 +8,8 @@ from omegaconf import OmegaConf
 
 from conftest import STATE_TINY, TINY, read_csv, run_train, state_workspace
 
+pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
+
 TIMING = {"fps", "total_time", "eval_time"}
 
 

@@ -47,6 +47,7 @@ def test_frozen_blocks_parameter_gradients_but_not_input_gradients():
     assert net.weight.requires_grad
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("given, expected", [(None, "1"), ("0", "0"), ("1", "1")])
 def test_importing_the_package_turns_huge_pages_on_unless_the_environment_says_otherwise(given, expected):
     env = {name: value for name, value in os.environ.items() if name != "THP_MEM_ALLOC_ENABLE"}

@@ -127,6 +127,7 @@ def test_validation_comes_before_any_environment_or_agent(monkeypatch, tmp_path)
     assert not any(tmp_path.iterdir()), "nothing was written"
 
 
+@pytest.mark.slow
 def test_train_py_prints_the_message_without_a_traceback(tmp_path):
     result = run_train(tmp_path, *STATE, "batch_size=0", "+agent.lrr=1", check=False)
     assert result.returncode == 64
@@ -152,6 +153,7 @@ def test_overrides_of_existing_keys_or_that_hydra_reports_itself_give_no_message
     assert missing_key_message(overrides) is None
 
 
+@pytest.mark.slow
 def test_train_py_names_the_key_meant_by_an_override_of_a_missing_one(tmp_path):
     result = run_train(tmp_path, *STATE, "stddev_schedule=x", check=False)
     assert result.returncode == 64

@@ -4,6 +4,8 @@ import pytest
 
 from conftest import read_csv, state_workspace
 
+pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
+
 
 def test_an_unwritable_video_directory_warns_and_training_goes_on(tmp_path):
     blocker = tmp_path / "not_a_directory"
