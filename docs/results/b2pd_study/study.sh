@@ -3,8 +3,10 @@
 # Usage: bash study.sh STAGE_FILE OUT_DIR [SEEDS...]   (default seeds 1 2 3)
 # STAGE_FILE: a line "common: <overrides of every run>", a line "frames: <num_train_frames>", then one line per
 # configuration, "<name> <overrides>"; $VARIABLES defined by "set NAME <overrides>" lines expand in the later
-# lines; '#' starts a comment. Runs go to OUT_DIR/<name>/s<seed>; a run whose eval.csv already reaches the
-# budget is skipped, so a stopped stage resumes by running the same command again.
+# lines; '#' starts a comment. Runs go to OUT_DIR/<name>/s<seed> (a name may hold a '/', e.g. hopper/sac),
+# their console output to OUT_DIR/<name>/s<seed>.log. A run whose eval.csv already reaches the budget is
+# skipped and the others continue from their snapshots (resume=auto), so a stopped stage resumes by running
+# the same command again, and raising "frames:" extends the finished runs.
 set -euo pipefail
 stage=${1:?usage: study.sh STAGE_FILE OUT_DIR [SEEDS...]}
 out=${2:?usage: study.sh STAGE_FILE OUT_DIR [SEEDS...]}
@@ -30,6 +32,6 @@ for seed in $seeds; do
     read -r name overrides <<<"$config"
     dir="$out/$name/s$seed"
     [ -f "$dir/eval.csv" ] && grep -q "^$frames," "$dir/eval.csv" && continue
-    echo "python train.py $common num_train_frames=$frames seed=$seed $overrides hydra.run.dir=$dir > $out/$name.s$seed.log 2>&1"
+    echo "mkdir -p $dir && python train.py $common num_train_frames=$frames seed=$seed $overrides resume=auto hydra.run.dir=$dir >> $dir.log 2>&1"
   done
 done | xargs -P 2 -I{} bash -c "{}"
