@@ -130,6 +130,20 @@ def test_transposed_table_of_a_logged_column(tmp_path, capsys):
     assert "Aggregates" not in capsys.readouterr().out, "aggregates are of returns only"
 
 
+def test_several_columns_side_by_side(tmp_path, capsys):
+    for seed in (1, 2):
+        make_run(tmp_path, "toy", "b2pd_sac", seed, [1.0, 2.0], suite="toy",
+                 eval_columns={"alpha": [0.5, 0.1 * seed], "prior_kl": [1.0, 2.0]})
+    make_run(tmp_path, "toy", "sac", 1, [3.0, 4.0], suite="toy", eval_columns={"alpha": [0.5, 0.05]})
+    lines = table.columns_table(find_runs([tmp_path]), ["alpha", "prior_kl"], last=1, decimals=2).splitlines()
+    assert "task toy" in lines[0]
+    assert lines[2] == "| configuration | alpha | prior_kl |"
+    assert lines[4].startswith("| b2pd_sac | 0.15 ± ") and lines[4].endswith("| 2.00 ± 0.00 (n=2) |")
+    assert lines[5] == "| sac | 0.05 (n=1) | missing |"
+    assert main(["table", str(tmp_path), "--column", "alpha,prior_kl", "--last", "1"]) == 0
+    assert "| configuration | alpha | prior_kl |" in capsys.readouterr().out
+
+
 def test_duplicate_runs_keep_the_one_with_most_evaluations(tmp_path):
     make_run(tmp_path / "a", "toy", "sac", 1, [1.0, 2.0], suite="toy")
     make_run(tmp_path / "b", "toy", "sac", 1, [5.0], suite="toy")

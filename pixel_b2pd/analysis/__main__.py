@@ -22,6 +22,11 @@ def _table(args: argparse.Namespace) -> None:
     from pixel_b2pd.analysis import table
 
     runset = find_runs(args.paths, labels=args.labels)
+    columns = args.column.split(",")
+    if len(columns) > 1:
+        print(table.columns_table(runset, columns, args.last, args.decimals, args.latex), end="")
+        print("\n\n".join(["", *runset.notes()]))
+        return
     print(table.report(runset, last=args.last, decimals=args.decimals, latex=args.latex,
                        aggregates=not args.no_aggregates, reps=args.reps, seed=args.seed,
                        score_ranges=dict(args.score_range), column=args.column, transpose=args.transpose), end="")
@@ -96,7 +101,8 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("paths", nargs="+", type=Path, help="sweep folders, runs/ folders or run directories")
     table.add_argument("--latex", action="store_true", help="LaTeX (booktabs) instead of Markdown")
     table.add_argument("--column", default="episode_reward",
-                       help="the eval.csv column scored (default: the return; e.g. actor_std, prior_kl)")
+                       help="the eval.csv column scored (default: the return; e.g. actor_std); several, comma-separated, "
+                            "give one table with a row per configuration and a column per column")
     table.add_argument("--transpose", action="store_true", help="a row per agent or configuration, a column per task")
     table.add_argument("--labels", choices=LABELS, default="variant",
                        help="columns by agent and options (variant) or by the run's parent folder (folder)")

@@ -76,6 +76,20 @@ def score_table(runset: RunSet, last: int = LAST_EVALUATIONS, decimals: int = 1,
     return render(["task", *labels], body, latex, bold, caption.format("row"))
 
 
+def columns_table(runset: RunSet, columns: list[str], last: int = LAST_EVALUATIONS, decimals: int = 3,
+                  latex: bool = False) -> str:
+    """Several logged columns side by side: a row per label, a column per (task, column) pair."""
+    rows, labels = runset.rows, runset.labels
+    estimates = {column: cell_estimates(runset, last, column) for column in columns}
+    header = ["configuration"] + [column if len(rows) == 1 else f"{row}: {column}" for row in rows
+                                  for column in columns]
+    body = [[label] + [format_estimate(estimates[column].get((row, label)), decimals, latex) for row in rows
+                       for column in columns] for label in labels]
+    caption = (f"Each cell: the column's mean over each run's last {last} evaluations, then mean ± 95% CI "
+               "across seeds (Student t), (n) = seeds" + (f"; task {rows[0]}." if len(rows) == 1 else "."))
+    return render(header, body, latex, set(), caption)
+
+
 @dataclass
 class AggregateInputs:
     tasks: list[str]
