@@ -74,7 +74,7 @@ def test_target_noise_options():
 
 
 def test_prior_loss_is_reconstruction_plus_kl_minus_xi_q():
-    b2pd = make_b2pd(xi=0.3, kl_weight=0.7)
+    b2pd = make_b2pd(xi=0.3, kl_weight=0.7, kl_reduction="sum", q_normalize=False)
     features, action = torch.randn(6, REPR), torch.rand(6, ACTIONS) * 2 - 1
     critic = QuadraticCritic(torch.tensor([0.2, -0.4]))
     replay_generator = torch.Generator().manual_seed(3)   # the component's seed: the same latent noise
@@ -110,7 +110,7 @@ def test_q_guided_term_trains_the_decoder_not_the_critic():
 def test_kl_reduction_mean_averages_the_prior_kl_over_latent_dimensions():
     features, action = torch.randn(6, REPR), torch.rand(6, ACTIONS) * 2 - 1
     critic = QuadraticCritic(torch.tensor([0.2, -0.4]))
-    summed, m = make_b2pd(xi=0.0, kl_weight=0.5).prior_loss(features, action, critic)
+    summed, m = make_b2pd(xi=0.0, kl_weight=0.5, kl_reduction="sum").prior_loss(features, action, critic)
     averaged, m_mean = make_b2pd(xi=0.0, kl_weight=0.5, kl_reduction="mean").prior_loss(features, action, critic)
     latent_dim = 2 * ACTIONS
     assert float(m_mean["prior_kl"]) == pytest.approx(float(m["prior_kl"])), "prior_kl logs the sum either way"
@@ -121,8 +121,9 @@ def test_kl_reduction_mean_averages_the_prior_kl_over_latent_dimensions():
 def test_q_normalize_divides_the_q_term_by_mean_abs_q():
     features, action = torch.randn(6, REPR), torch.zeros(6, ACTIONS)
     critic = QuadraticCritic(torch.tensor([0.9, 0.9]), offset=0.0)
-    plain, m = make_b2pd(xi=1.0).prior_loss(features, action, critic)
-    normalised, _ = make_b2pd(xi=1.0, q_normalize=True).prior_loss(features, action, critic)
+    prior = dict(xi=1.0, kl_weight=1.0, kl_reduction="sum")
+    plain, m = make_b2pd(**prior, q_normalize=False).prior_loss(features, action, critic)
+    normalised, _ = make_b2pd(**prior, q_normalize=True).prior_loss(features, action, critic)
     m = {name: float(value) for name, value in m.items()}
     elbo = m["prior_recon"] + m["prior_kl"]
     assert plain.item() == pytest.approx(elbo - m["prior_q"], rel=1e-5)

@@ -5,4 +5,4 @@ defaults:
   - _self_
 name: b2pd_rad
 b2pd:
-  distill: nll              # RAD is SAC: a Gaussian policy, so the paper's KL finding applies
+  distill: rkl              # KL(pi || N(anchor, anchor_std^2)), policy first as the paper writes it: stage 1's best (docs/results/b2pd_study.md)

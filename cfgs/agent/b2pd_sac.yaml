@@ -5,4 +5,4 @@ defaults:
   - _self_
 name: b2pd_sac
 b2pd:
-  distill: nll              # the paper's finding for Gaussian policies: "using KL divergence ... leads to a significant performance gain"
+  distill: rkl              # KL(pi || N(anchor, anchor_std^2)), policy first as the paper writes it: stage 1's best (docs/results/b2pd_study.md)

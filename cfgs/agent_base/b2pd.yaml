@@ -2,11 +2,13 @@
 # which includes it as its `b2pd:` block and sets what depends on the backbone (`distill`).
 # Paper defaults (b2pd.tex, "Hyperparameters"): xi 0.1, H 10, eta 1.0.
 xi: 0.1                   # weight of the Q-guided prior term (eq. CVAE); 0 = "w/o AVPD"
-kl_weight: 1.0            # the ELBO's KL weight (BCQ uses 0.5)
-kl_reduction: sum         # sum | mean: the prior's KL summed over latent dimensions (the ELBO's) or averaged (BCQ's)
-q_normalize: false        # divide the Q term by the batch mean |Q| (TD3+BC)
+# The prior's loss: BCQ's weighting (KL averaged over latent dimensions, weight 0.5), the Q term normalised and
+# unclipped latents. The ELBO's (sum, 1.0, false) and BCQ's clip (0.5) collapsed the prior: docs/results/b2pd_study.md.
+kl_weight: 0.5            # the KL's weight (the paper's ELBO: 1.0)
+kl_reduction: mean        # sum | mean: the prior's KL summed over latent dimensions (the ELBO's) or averaged (BCQ's)
+q_normalize: true         # divide the Q term by the batch mean |Q| (TD3+BC); false = the paper's plain xi * Q
 num_candidates: 10        # H, priors decoded per state (eq. optimal_a)
-latent_clip: 0.5          # BCQ's clip of the candidates' latents; null = unclipped z ~ N(0, I), as the paper samples
+latent_clip: null         # null = unclipped z ~ N(0, I), as the paper samples; BCQ clips the candidates' latents to 0.5
 eta: 1.0                  # distillation strength (eq. overall_eta_weight); 0 = "w/o BPPD"
 zeta_eps: 1e-6            # c in eq. overall_eta_weight
 zeta_norm: batch          # batch | positive: zeta's advantage divided by its mean over the batch (the paper's) or over the positive states

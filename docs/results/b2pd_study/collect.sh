@@ -3,11 +3,11 @@
 # trajectories) out of a stage's output folder into this repository. Usage: bash collect.sh OUT_DIR STAGE
 set -euo pipefail
 src=${1:?usage: collect.sh OUT_DIR STAGE}
-dst="$(dirname "$0")/${2:?usage: collect.sh OUT_DIR STAGE}"
+dst="$(cd "$(dirname "$0")" && pwd)/${2:?usage: collect.sh OUT_DIR STAGE}"
 cd "$src"
-find . -name config.yaml -path '*/s*/config.yaml' | while read -r config; do
+find . -name config.yaml -not -path '*/.hydra/*' | while read -r config; do
   run=$(dirname "$config")
   mkdir -p "$dst/$run"
   cp "$run"/{config.yaml,eval.csv,train.csv,meta.json} "$dst/$run/"
-  [ -d "$run/trajectories" ] && cp -r "$run/trajectories" "$dst/$run/"
+  if [ -d "$run/trajectories" ]; then cp -r "$run/trajectories" "$dst/$run/"; fi
 done
