@@ -1,5 +1,5 @@
 # python -m pixel_b2pd.bench task=walker_walk agent=drqv2 batch_size=256 [bench.updates=50]
-# Phases and fields: pixel_b2pd/bench/measure.py; sweeps, tables and plots: README, "Benchmark".
+# Phases and fields: pixel_b2pd/bench/measure.py; sweeps, tables and plots: docs/performance.md, "Benchmark".
 defaults:
   - config
   - _self_

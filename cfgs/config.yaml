@@ -11,7 +11,7 @@ device: auto          # auto = cuda when available, else cpu
 # PyTorch threads. auto: cores // hydra.launcher.n_jobs under hydra/launcher=joblib (jobs share the
 # machine), hydra.launcher.cpus_per_task under the submitit launchers, else PyTorch's default.
 torch_threads: auto
-# How the update is computed (README, "Performance"); none of these changes what the agent computes beyond rounding.
+# How the update is computed (docs/performance.md); none of these changes what the agent computes beyond rounding.
 # precision: bf16 runs convolutions and linear layers in bfloat16 under torch.autocast (parameters, optimiser
 # state, losses and TD targets stay float32); auto = bf16 where the device multiplies bfloat16 natively
 # (CUDA with bf16 support, CPUs with AMX or AVX512-BF16), else fp32.
@@ -53,7 +53,7 @@ trajectory_policy: explore
 video_dir: video      # one folder per run below it
 video_size: 256
 
-# Snapshots and resume (README, "Crashes, preemption and bad input")
+# Snapshots and resume (docs/runs.md, "Crashes, preemption and bad input")
 snapshot_every_frames: 10000   # taken at the first episode end past each multiple
 # null: a new run (a submitit job requeued after preemption resumes its own snapshot by itself);
 # auto: continue this run directory's snapshot if it has one, else start it;

@@ -22,7 +22,7 @@ B2PD is composed onto any backbone by the agent yaml's ``b2pd:`` block, which
 adds the :class:`~pixel_b2pd.agents.b2pd.B2PD` component; the update then runs
 Algorithm 1's order: critic -> CVAE prior -> anchor -> actor -> target EMA.
 
-How it is computed (README, "Performance"): ``precision=bf16`` runs the update
+How it is computed (docs/performance.md): ``precision=bf16`` runs the update
 and acting under ``torch.autocast`` (convolutions and linear layers in
 bfloat16; parameters, optimiser state, Q values, losses, TD targets and
 distributions in float32); ``channels_last`` stores the conv encoder in NHWC

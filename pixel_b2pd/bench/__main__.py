@@ -1,4 +1,4 @@
-"""``python -m pixel_b2pd.bench [OVERRIDES | sweep | compare | plot | sb3]`` (README, "Benchmark").
+"""``python -m pixel_b2pd.bench [OVERRIDES | sweep | compare | plot | sb3]`` (docs/performance.md, "Benchmark").
 
 * ``python -m pixel_b2pd.bench OVERRIDES``: one configuration, one JSON line (:mod:`.measure`);
 * ``sweep [--separately] [--repeats N] --output FILE OVERRIDES``: many, each in its own process (:mod:`.sweep`);
