@@ -27,6 +27,7 @@ from typing import Any, Iterable, Sequence
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from pixel_b2pd.agents.b2pd import DISTILLS, KL_REDUCTIONS, POLICY_ACTIONS, TARGET_NOISES, ZETA_NORMS
 from pixel_b2pd.config import AGENT_META_KEYS
 from pixel_b2pd.envs import simulator_packages
 from pixel_b2pd.errors import ConfigError
@@ -184,11 +185,11 @@ AGENT_OPTIONS: dict[str, tuple[Rule, str]] = {
     "latent_clip": (Real(gt=0, nullable=True), "the clip of the prior's latents"),
     "anchor_std": (Real(gt=0), "the std of the Gaussian put on the anchor (distill=rkl)"),
     "anchor_eps": (Real(gt=0, max=0.5), "the margin that keeps anchors inside (-1, 1)"),
-    "distill": (Choice(("nll", "kl_sg", "rkl", "mse", "mse_sample")), "B2PD's distillation reading"),
-    "kl_reduction": (Choice(("sum", "mean")), "how the prior's KL reduces over latent dimensions"),
-    "zeta_norm": (Choice(("batch", "positive")), "what zeta's advantage is normalised over"),
-    "policy_action": (Choice(("sample", "mean")), "the policy action zeta compares the anchor with"),
-    "target_noise": (Choice(("sda", "gaussian", "linear_decay", "none")), "the TD target's action noise"),
+    "distill": (Choice(DISTILLS), "B2PD's distillation reading"),
+    "kl_reduction": (Choice(KL_REDUCTIONS), "how the prior's KL reduces over latent dimensions"),
+    "zeta_norm": (Choice(ZETA_NORMS), "what zeta's advantage is normalised over"),
+    "policy_action": (Choice(POLICY_ACTIONS), "the policy action zeta compares the anchor with"),
+    "target_noise": (Choice(TARGET_NOISES), "the TD target's action noise"),
     "learn_temperature": (Flag(), "whether SAC's temperature is tuned"),
     "prior_state_noise": (Real(min=0), "the noisy-prior study's state noise"),
     "prior_action_noise": (Real(min=0), "the noisy-prior study's action noise"),

@@ -171,7 +171,8 @@ def test_anchor_diagnostics_measure_the_candidates_spread_and_the_gain_over_z0()
     gain = (anchors.scores.max(1).values > anchors.mode_score).float().mean().item()
     assert metrics["anchor_beats_mode_frac"] == pytest.approx(gain)
     # The z = 0 action is the decoder's at a zero latent, scored by the same critic.
-    mode = b2pd.prior.decode(b2pd.prior.trunk(torch.zeros(1, REPR)), torch.zeros(1, 2 * ACTIONS))
+    with torch.no_grad():
+        mode = b2pd.prior.decode(b2pd.prior.trunk(torch.zeros(1, REPR)), torch.zeros(1, 2 * ACTIONS))
     copies = make_b2pd(num_candidates=3)
     copies.prior.decode = lambda embedding, latent: mode.expand(latent.shape[0], -1)
     same = copies.select_anchors(torch.randn(8, REPR), QuadraticCritic(torch.tensor([0.1, 0.2]))).metrics()

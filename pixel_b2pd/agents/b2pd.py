@@ -277,24 +277,17 @@ class B2PD(nn.Module):
         too (the paper's noisy-prior study). The prior's action at z = 0 is
         decoded and scored alongside, for the diagnostics only.
         """
-        batch, num = features.shape[0], self.num_candidates
-        sources = [features]
+        batch = features.shape[0]
+        noisy_features = None
         if self.prior_state_noise > 0:
-            sources.append(features + self.prior_state_noise * self._randn(*features.shape, like=features))
-        candidates, mode = [], None
-        for source in sources:
-            embedding = self.prior.trunk(source)
-            latent = self._randn(batch, num, self.prior.latent_dim, like=embedding)
-            if self.latent_clip is not None:
-                latent = latent.clamp(-self.latent_clip, self.latent_clip)
-            if mode is None:
-                latent = torch.cat([latent, latent.new_zeros(batch, 1, self.prior.latent_dim)], dim=1)
-            decoded = self.prior.decode(embedding.repeat_interleave(latent.shape[1], dim=0), latent.flatten(0, 1))
-            decoded = decoded.view(batch, latent.shape[1], -1)
-            if mode is None:
-                decoded, mode = decoded[:, :num], decoded[:, num:]
-            candidates.append(decoded)
-        candidates = torch.cat(candidates, dim=1)
+            noisy_features = features + self.prior_state_noise * self._randn(*features.shape, like=features)
+        # The clean features' H latents and z = 0 in one pass of the decoder.
+        zero = torch.zeros(batch, 1, self.prior.latent_dim, device=features.device)
+        decoded = self._decode(features, torch.cat([self._candidate_latents(batch, features), zero], dim=1))
+        candidates, mode = decoded[:, :-1], decoded[:, -1:]
+        if noisy_features is not None:
+            noisy = self._decode(noisy_features, self._candidate_latents(batch, features))
+            candidates = torch.cat([candidates, noisy], dim=1)
         if self.prior_action_noise > 0:
             noisy = candidates + self.prior_action_noise * self._randn(*candidates.shape, like=candidates)
             candidates = torch.cat([candidates, noisy.clamp(-1.0, 1.0)], dim=1)
@@ -303,6 +296,17 @@ class B2PD(nn.Module):
         best = scores.argmax(dim=1)
         return Anchors(candidates[torch.arange(batch, device=features.device), best], candidates, scores,
                        mode_score)
+
+    def _candidate_latents(self, batch: int, like: torch.Tensor) -> torch.Tensor:
+        """H latents per state, (B, H, latent_dim): z ~ N(0, I), clipped when ``latent_clip`` is set."""
+        latent = self._randn(batch, self.num_candidates, self.prior.latent_dim, like=like)
+        return latent if self.latent_clip is None else latent.clamp(-self.latent_clip, self.latent_clip)
+
+    def _decode(self, features: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
+        """The prior's actions at ``features`` for latents (B, K, latent_dim), (B, K, A); its trunk runs once per state."""
+        batch, count = latent.shape[:2]
+        embedding = self.prior.trunk(features).repeat_interleave(count, dim=0)
+        return self.prior.decode(embedding, latent.flatten(0, 1)).view(batch, count, -1)
 
     # ------------------------------------------------------------------ actor distillation
     def distillation_loss(self, features: torch.Tensor, anchor: torch.Tensor, dist,
