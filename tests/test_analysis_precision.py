@@ -1,10 +1,11 @@
 """``python -m pixel_b2pd.analysis precision``: a trained run's values under bf16 against fp32."""
 
 import pytest
+import torch
 
 from conftest import STATE_TINY, state_workspace
 from pixel_b2pd.analysis.__main__ import main
-from pixel_b2pd.analysis.precision import MODES, load_run, measure
+from pixel_b2pd.analysis.precision import MODES, load_run, measure, sample_states
 
 pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
 
@@ -21,7 +22,9 @@ def b2pd_run(tmp_path_factory):
 
 def test_fp32_is_the_reference_and_todays_bf16_compares_exactly(b2pd_run):
     agent, replay = load_run(b2pd_run)
-    report = measure(agent, replay, states=256, shift=300.0)
+    before = [p.clone() for p in agent.critic_target.parameters()]
+    report = measure(agent, sample_states(replay, 256), shift=300.0)
+    assert all(torch.equal(a, b) for a, b in zip(before, agent.critic_target.parameters())), "the shift is undone"
     assert report["target_mean"] > 250, "the shift moves the values to a long-horizon task's scale"
     assert report["fp32"]["target_rms_error"] == 0 and report["fp32"]["zeta_max_error"] == 0
     now, before = report["bf16 now"], report["bf16"]
@@ -44,5 +47,5 @@ def test_a_backbone_without_b2pd_reports_its_td_targets_only(tmp_path):
     workspace = state_workspace(tmp_path / "sac", "agent=sac", "precision=fp32", "agent.num_expl_steps=10")
     workspace.train()
     agent, replay = load_run(tmp_path / "sac")
-    report = measure(agent, replay, states=32)
+    report = measure(agent, sample_states(replay, 32))
     assert "best_tied_frac" not in report["fp32"] and report["fp32"]["target_rms_error"] == 0

@@ -283,10 +283,10 @@ class B2PD(nn.Module):
             noisy_features = features + self.prior_state_noise * self._randn(*features.shape, like=features)
         # The clean features' H latents and z = 0 in one pass of the decoder.
         zero = torch.zeros(batch, 1, self.prior.latent_dim, device=features.device)
-        decoded = self._decode(features, torch.cat([self._candidate_latents(batch, features), zero], dim=1))
+        decoded = self.decode(features, torch.cat([self._candidate_latents(batch, features), zero], dim=1))
         candidates, mode = decoded[:, :-1], decoded[:, -1:]
         if noisy_features is not None:
-            noisy = self._decode(noisy_features, self._candidate_latents(batch, features))
+            noisy = self.decode(noisy_features, self._candidate_latents(batch, features))
             candidates = torch.cat([candidates, noisy], dim=1)
         if self.prior_action_noise > 0:
             noisy = candidates + self.prior_action_noise * self._randn(*candidates.shape, like=candidates)
@@ -302,7 +302,7 @@ class B2PD(nn.Module):
         latent = self._randn(batch, self.num_candidates, self.prior.latent_dim, like=like)
         return latent if self.latent_clip is None else latent.clamp(-self.latent_clip, self.latent_clip)
 
-    def _decode(self, features: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
+    def decode(self, features: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
         """The prior's actions at ``features`` for latents (B, K, latent_dim), (B, K, A); its trunk runs once per state."""
         batch, count = latent.shape[:2]
         embedding = self.prior.trunk(features).repeat_interleave(count, dim=0)

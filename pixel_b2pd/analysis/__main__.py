@@ -79,11 +79,12 @@ def _runtime(args: argparse.Namespace) -> None:
 
 
 def _precision(args: argparse.Namespace) -> None:
-    from pixel_b2pd.analysis.precision import format_report, load_run, measure
+    from pixel_b2pd.analysis.precision import format_report, load_run, measure, sample_states
 
-    for shift in args.shift:
-        agent, replay = load_run(args.run_dir)
-        print(format_report(measure(agent, replay, args.states, shift)))
+    agent, replay = load_run(args.run_dir)
+    batch = sample_states(replay, args.states)   # every shift scores the same states
+    for shift in args.shift or [0.0]:
+        print(format_report(measure(agent, batch, shift)))
 
 
 def _checkpoints(text: str) -> list[int]:
@@ -171,8 +172,6 @@ def _user_errors() -> tuple[type[Exception], ...]:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    if args.command == "precision" and args.shift is None:
-        args.shift = [0.0]
     try:
         args.run(args)
     except _user_errors() as error:

@@ -68,10 +68,20 @@ def _computed(mode: str, *critics: torch.nn.Module):
             critic.q_heads.float_output = flag
 
 
-def _shifted(agent, shift: float) -> None:
-    for critic in (agent.critic, agent.critic_target):
+@contextlib.contextmanager
+def _shifted(agent, shift: float):
+    """Both critics' output biases moved by ``shift`` inside the region, restored after it."""
+    biases = [critic.q_heads.biases[-1] for critic in (agent.critic, agent.critic_target)]
+    saved = [bias.detach().clone() for bias in biases]
+    with torch.no_grad():
+        for bias in biases:
+            bias.add_(shift)
+    try:
+        yield
+    finally:
         with torch.no_grad():
-            critic.q_heads.biases[-1].add_(shift)
+            for bias, value in zip(biases, saved):
+                bias.copy_(value)
 
 
 def _td_targets(agent, batch: Batch, mode: str) -> torch.Tensor:
@@ -110,11 +120,19 @@ def _zeta(agent, features: torch.Tensor, anchor: torch.Tensor, policy_action: to
     return distillation_weight(q[:, :1], q[:, 1:], b2pd.eta, b2pd.zeta_eps, b2pd.zeta_norm)
 
 
-def measure(agent, replay: ReplayBuffer, states: int = 2048, shift: float = 0.0, seed: int = 0) -> dict:
-    """The figures of the module docstring, per mode, as a dict of dicts."""
-    if shift:
-        _shifted(agent, shift)
-    batch = Batch.from_numpy(replay.sample(states), torch.device("cpu"))
+def sample_states(replay: ReplayBuffer, states: int = 2048) -> Batch:
+    """``states`` transitions from the replay, on the CPU: what :func:`measure` scores."""
+    return Batch.from_numpy(replay.sample(states), torch.device("cpu"))
+
+
+def measure(agent, batch: Batch, shift: float = 0.0, seed: int = 0) -> dict:
+    """The figures of the module docstring on ``batch``, per mode, as a dict of dicts; the agent is left unchanged."""
+    with _shifted(agent, shift):
+        return _measure(agent, batch, shift, seed)
+
+
+def _measure(agent, batch: Batch, shift: float, seed: int) -> dict:
+    states = batch.obs.shape[0]
     targets = {mode: _td_targets(agent, batch, mode) for mode in MODES}
     report: dict = {"states": states, "shift": shift, "target_mean": targets["fp32"].mean().item()}
     for mode in MODES:
@@ -130,8 +148,7 @@ def measure(agent, replay: ReplayBuffer, states: int = 2048, shift: float = 0.0,
         latent = torch.randn(states, agent.b2pd.num_candidates, agent.b2pd.prior.latent_dim, generator=generator)
         if agent.b2pd.latent_clip is not None:
             latent = latent.clamp(-agent.b2pd.latent_clip, agent.b2pd.latent_clip)
-        embedding = agent.b2pd.prior.trunk(features).repeat_interleave(latent.shape[1], dim=0)
-        candidates = agent.b2pd.prior.decode(embedding, latent.flatten(0, 1)).view(states, latent.shape[1], -1)
+        candidates = agent.b2pd.decode(features, latent)
         torch.manual_seed(seed)
         policy_action = agent.policy(features, step=10**9).sample()
     exact = _scores(agent, features, candidates, "fp32")
