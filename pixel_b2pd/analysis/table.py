@@ -63,11 +63,8 @@ def score_table(runset: RunSet, last: int = LAST_EVALUATIONS, decimals: int = 1,
     if transpose:
         body = [[label] + [format_estimate(estimates.get((row, label)), decimals, latex) for row in rows]
                 for label in labels]
-        bold = set()   # the best mean of each task's column
-        for j, row in enumerate(rows, start=1):
-            means = {i: estimates[row, label].mean for i, label in enumerate(labels) if (row, label) in estimates}
-            if means:
-                bold |= {(i, j) for i, mean in means.items() if mean == max(means.values())}
+        # Each task's best, as in the untransposed table: its (task, label column) pairs swapped.
+        bold = {(j - 1, i + 1) for i, j in best_per_row(estimates, rows, labels)}
         return render(["configuration", *rows], body, latex, bold if column == "episode_reward" else set(),
                       caption.format("task"))
     body = [[row] + [format_estimate(estimates.get((row, label)), decimals, latex) for label in labels]

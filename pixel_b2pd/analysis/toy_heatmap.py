@@ -35,15 +35,21 @@ class NoTrajectoriesError(ValueError):
     """No run with saved toy trajectories."""
 
 
-def trajectory_states(runset: RunSet, checkpoints) -> dict[str, dict[int, np.ndarray]]:
-    """label -> checkpoint -> the (N, 2) states of every seed's trajectories at that checkpoint."""
-    states: dict[str, dict[int, list[np.ndarray]]] = {}
+def _trajectories(runset: RunSet, checkpoints):
+    """(run, checkpoint, (states (N, 2), episode index per state)) for every saved trajectories file."""
     for run in runset.runs:
         for checkpoint in checkpoints:
             path = run.path / "trajectories" / f"frame_{checkpoint}.npz"
             if path.exists():
                 with np.load(path) as data:
-                    states.setdefault(run.label, {}).setdefault(checkpoint, []).append(data["states"][:, :2])
+                    yield run, checkpoint, (data["states"][:, :2], data["episode"])
+
+
+def trajectory_states(runset: RunSet, checkpoints) -> dict[str, dict[int, np.ndarray]]:
+    """label -> checkpoint -> the (N, 2) states of every seed's trajectories at that checkpoint."""
+    states: dict[str, dict[int, list[np.ndarray]]] = {}
+    for run, checkpoint, (visited, _) in _trajectories(runset, checkpoints):
+        states.setdefault(run.label, {}).setdefault(checkpoint, []).append(visited)
     return {label: {c: np.concatenate(parts) for c, parts in by_checkpoint.items()}
             for label, by_checkpoint in states.items()}
 
@@ -53,15 +59,9 @@ def episode_endings(runset: RunSet, checkpoints) -> dict[str, dict[int, list[np.
     from pixel_b2pd.envs import toy
 
     endings: dict[str, dict[int, list[np.ndarray]]] = {}
-    for run in sorted(runset.runs, key=lambda r: r.seed):
-        for checkpoint in checkpoints:
-            path = run.path / "trajectories" / f"frame_{checkpoint}.npz"
-            if path.exists():
-                with np.load(path) as data:
-                    episode = data["episode"]
-                    last = np.flatnonzero(np.r_[episode[1:] != episode[:-1], True])
-                    ends = toy.bump_at(data["states"][last, :2])
-                endings.setdefault(run.label, {}).setdefault(checkpoint, []).append(ends)
+    for run, checkpoint, (visited, episode) in _trajectories(runset, checkpoints):
+        last = np.flatnonzero(np.r_[episode[1:] != episode[:-1], True])
+        endings.setdefault(run.label, {}).setdefault(checkpoint, []).append(toy.bump_at(visited[last]))
     return endings
 
 

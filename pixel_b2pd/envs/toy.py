@@ -72,16 +72,20 @@ _SUBPIXEL_BITS = 8
 GOAL, TRAP = 3, 0   # indices into BUMPS
 
 
+def _squared_distances(points: np.ndarray) -> np.ndarray:
+    """|point - c_k|^2 to every bump's centre, shape (..., len(BUMPS))."""
+    return ((np.asarray(points, np.float64)[..., None, :] - _CENTRES) ** 2).sum(-1)
+
+
 def bump_at(points: np.ndarray) -> np.ndarray:
     """The index into BUMPS of the bump within two widths of each point, -1 where there is none."""
-    distance = np.sqrt(((np.asarray(points, np.float64)[..., None, :] - _CENTRES) ** 2).sum(-1))
-    inside = distance <= 2.0 * _WIDTHS
+    inside = np.sqrt(_squared_distances(points)) <= 2.0 * _WIDTHS
     return np.where(inside.any(-1), np.argmax(inside, axis=-1), -1)
 
 
 def reward_at(points: np.ndarray) -> np.ndarray:
     """The reward at ``points`` (shape ``(..., 2)``): ``sum_k h_k exp(-|s - c_k|^2 / (2 w_k^2))``."""
-    squared = ((np.asarray(points, np.float64)[..., None, :] - _CENTRES) ** 2).sum(-1)
+    squared = _squared_distances(points)
     return (_HEIGHTS * np.exp(-squared / (2.0 * _WIDTHS ** 2))).sum(-1)
 
 
