@@ -13,8 +13,8 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from pixel_b2pd.config import install, with_resumed_options
-from pixel_b2pd.errors import RunError
+from pixel_b2pd.config import check_run_dir_writable, install, with_resumed_options
+from pixel_b2pd.errors import INTERRUPTED_EXIT_CODE, RunError
 
 install()
 
@@ -23,16 +23,26 @@ install()
 def main(cfg: DictConfig) -> None:
     from pixel_b2pd.trainer import Workspace
 
+    hydra_cfg = HydraConfig.get()
     try:
-        workspace = Workspace(cfg, Path(HydraConfig.get().runtime.output_dir))
+        workspace = Workspace(cfg, Path(hydra_cfg.runtime.output_dir), overrides=list(hydra_cfg.overrides.task))
         workspace.train()
     except RunError as error:
         print(f"\n{error}", file=sys.stderr, flush=True)
         sys.exit(error.exit_code)
+    except KeyboardInterrupt:   # Ctrl-C while the run is being built; once it trains, Ctrl-C is SIGTERM's stop
+        print("\nInterrupted before training started; no snapshot was written and nothing to keep.",
+              file=sys.stderr, flush=True)
+        sys.exit(INTERRUPTED_EXIT_CODE)
 
 
 if __name__ == "__main__":
-    sys.argv[1:] = with_resumed_options(sys.argv[1:])
+    try:
+        sys.argv[1:] = with_resumed_options(sys.argv[1:])
+        check_run_dir_writable(sys.argv[1:])
+    except RunError as error:
+        print(error, file=sys.stderr)
+        sys.exit(error.exit_code)
     try:
         main()
     except SystemExit as stop:

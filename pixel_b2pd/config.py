@@ -6,7 +6,9 @@
 from __future__ import annotations
 
 import importlib.util
+import os
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -16,9 +18,13 @@ import yaml
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
+from pixel_b2pd.errors import ConfigError, first_line
+from pixel_b2pd.files import atomic_write
 from pixel_b2pd.launch import override_key, sweep_variant
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "cfgs"
+# The command line of a run, kept in its directory so that a plain resume=<run dir> repeats it.
+OPTIONS_NAME = "options.yaml"
 
 # DrQ-v2's difficulty of each DMC task (its paper's Table 1 and cfgs/task/*.yaml);
 # a DMC task listed in neither set is "medium".
@@ -78,20 +84,31 @@ def run_dir(default: str, *, _root_: DictConfig) -> str:
     return str(resume) if resume and resume != "auto" else default
 
 
+def store_options(run_dir: Path, overrides: list[str]) -> None:
+    """Record the command line of an accepted run in ``<run dir>/options.yaml``, for :func:`with_resumed_options`."""
+    atomic_write(run_dir / OPTIONS_NAME, lambda f: yaml.safe_dump([str(o) for o in overrides], f), mode="w")
+
+
 def with_resumed_options(arguments: list[str]) -> list[str]:
     """The command line, preceded by the options of the run that its ``resume=<run dir>`` continues.
 
     A resumed run is the same experiment, so the options it was started with
-    (Hydra's ``.hydra/overrides.yaml`` in the run's directory, which each resume
-    rewrites) apply again, and ``python train.py resume=<run dir>`` alone
-    continues it; an option on the command line (e.g. a larger
-    ``num_train_frames``) takes precedence. Without such a file the command
-    line is returned as it is, and the run's own checks say what is missing.
+    (``<run dir>/options.yaml``, which the trainer writes once it has accepted
+    a run, and so never holds a refused command) apply again, and
+    ``python train.py resume=<run dir>`` alone continues it; an option on the
+    command line (e.g. a larger ``num_train_frames``) takes precedence. A run
+    written before options.yaml existed is read from Hydra's
+    ``.hydra/overrides.yaml``. A ``resume=`` that names no run directory is
+    refused here, before Hydra creates anything at that path.
     """
     resumes = [arg.split("=", 1)[1] for arg in arguments if override_key(arg) == "resume" and "=" in arg]
     if not resumes or resumes[-1] in ("", "auto", "null", "None"):
         return list(arguments)
-    stored = Path(resumes[-1]).expanduser() / ".hydra" / "overrides.yaml"
+    run = Path(resumes[-1]).expanduser()
+    _check_resumable(run)
+    stored = run / OPTIONS_NAME
+    if not stored.is_file():
+        stored = run / ".hydra" / "overrides.yaml"
     if not stored.is_file():
         return list(arguments)
     try:
@@ -104,6 +121,48 @@ def with_resumed_options(arguments: list[str]) -> list[str]:
     given = {override_key(arg) for arg in arguments if "=" in arg}
     restored = [str(arg) for arg in previous if "=" in str(arg) and override_key(str(arg)) not in given]
     return restored + list(arguments)
+
+
+def check_run_dir_writable(arguments: list[str]) -> None:
+    """Refuse a run directory that cannot be created or written, before Hydra tries (its failure is a traceback).
+
+    The directory is ``hydra.run.dir=`` when given literally, else the run that ``resume=`` names, else
+    the default's top folder under the current directory (``hydra.sweep.dir=`` and ``multirun`` under
+    ``-m``). It is created (as Hydra would) and a file is written and
+    removed in it, because only trying tells a read-only mount or a pseudo file system from a writable place.
+    """
+    def last(key: str) -> str | None:
+        values = [arg.split("=", 1)[1] for arg in arguments if override_key(arg) == key and "=" in arg]
+        return values[-1] if values and "${" not in values[-1] and values[-1] not in ("", "auto", "null") else None
+
+    if "-m" in arguments or "--multirun" in arguments:
+        given, default = last("hydra.sweep.dir"), "multirun"
+    else:
+        given, default = last("hydra.run.dir") or last("resume"), "runs"
+    target = Path(given).expanduser() if given else Path.cwd() / default
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=target).close()
+    except OSError as error:
+        raise ConfigError(f"The run directory {target} cannot be created or written ({first_line(error)}). Pick a "
+                          "writable place for it with hydra.run.dir=... (or run from a writable directory); "
+                          "nothing was started.") from None
+
+
+def _check_resumable(run: Path) -> None:
+    """Refuse a ``resume=`` path that is not a readable directory, with what was probably meant."""
+    if run.is_file():
+        hint = (f" It is a snapshot file: resume its run directory, resume={run.parent}." if run.name == "snapshot.pt"
+                else " Give the run's directory, the one that holds snapshot.pt.")
+        raise ConfigError(f"resume={run} is a file, not a run directory.{hint} Nothing was started.")
+    if not run.exists():
+        raise ConfigError(
+            f"resume={run}: there is no such directory, so there is no run to continue (nothing was created "
+            "there). Check the path (a run directory holds snapshot.pt and eval.csv), or start a new run "
+            "without resume= (resume=auto continues a run directory only if it has a snapshot).")
+    if not run.is_dir() or not os.access(run, os.R_OK | os.X_OK):
+        raise ConfigError(f"resume={run} cannot be read (not a directory, or no permission to read it). Check "
+                          "the path and its permissions; nothing was started.")
 
 
 def task_difficulty(name: str) -> str:

@@ -27,7 +27,6 @@ import numpy as np
 import torch
 
 from pixel_b2pd.envs.base import Env, TimeStep
-from pixel_b2pd.errors import ConfigError
 
 TRAJECTORY_SEED_OFFSET = 200_000
 _Q_BATCH = 256
@@ -93,16 +92,9 @@ class TrajectoryRecorder:
     ``policy``.
     """
 
-    def __init__(self, run_dir: Path, checkpoints, episodes: int, policy: str, obs_type: str,
+    def __init__(self, run_dir: Path, checkpoints, episodes: int, policy: str,
                  make_env: Callable[[int], Env], seed: int, start_frame: int, resumed: bool):
-        try:
-            checkpoints = sorted(int(c) for c in checkpoints or ())
-        except (TypeError, ValueError):
-            raise ConfigError(f"trajectory_checkpoints={checkpoints} must be a list of frames, e.g. "
-                              "trajectory_checkpoints=[30000,50000,100000]; nothing was started.") from None
-        if checkpoints and obs_type != "state":
-            raise ConfigError("trajectory_checkpoints saves the states visited, which are the observations only "
-                              "with obs=state: run the toy figure's agents with obs=state; nothing was started.")
+        checkpoints = sorted(int(c) for c in checkpoints or ())   # validated: frames, and only with obs=state
         self.folder = Path(run_dir) / "trajectories"
         self.episodes = episodes
         self.policy = policy

@@ -9,10 +9,12 @@ the bad update, stays as it is. With ``skip`` an :class:`UpdateRollback` puts
 back the parameters, buffers and optimiser state of before the bad update.
 
 Preemption. :class:`StopSignals` turns SIGTERM, SIGUSR1 and SIGUSR2 (Slurm's
-and submitit's warnings before a time limit or a preemption) into a flag that
-the training loop reads at each step; the loop writes a snapshot and then hands
-the signal to the handler that was installed before (submitit's requeues the
-job), or stops with :class:`Preempted` when there was none.
+and submitit's warnings before a time limit or a preemption) and SIGINT (Ctrl-C)
+into a flag that the training loop reads at each step; the loop writes a
+snapshot and then hands the signal to the handler that was installed before
+(submitit's requeues the job), or stops with :class:`Preempted` when there was
+none. Signals that arrive while it does so are ignored: a second SIGTERM or
+Ctrl-C neither interrupts the snapshot nor changes the exit code.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from __future__ import annotations
 import math
 import signal
 import threading
-from typing import Iterable
+from typing import Callable, Iterable
 
 import numpy as np
 import torch
@@ -30,7 +32,16 @@ from pixel_b2pd.errors import NonFiniteError
 
 # Consecutive skipped updates after which on_nonfinite=skip gives up: the cause is not one bad batch.
 MAX_CONSECUTIVE_SKIPS = 100
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGUSR1, signal.SIGUSR2)
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGUSR1, signal.SIGUSR2)
+
+
+def what_is_kept(snapshot_frame: int | None) -> str:
+    """The end of a stop message: what the run keeps and how to go on from it."""
+    if snapshot_frame is None:
+        return ("The run had not written its first snapshot yet, so there is nothing to resume: fix the cause, "
+                "then start it again in the same directory with resume=auto (its logged rows are dropped).")
+    return (f"Its last snapshot (frame {snapshot_frame:,}), written before this happened, is kept as it was: "
+            "fix the cause, then continue with resume=<run dir>.")
 
 
 def first_nonfinite(metrics: dict[str, float]) -> tuple[str, float] | None:
@@ -97,9 +108,10 @@ class UpdateRollback:
 class NonFiniteGuard:
     """Applies ``on_nonfinite`` around each update; see the module docstring."""
 
-    def __init__(self, agent: nn.Module, mode: str):
+    def __init__(self, agent: nn.Module, mode: str, snapshot_frame: Callable[[], int | None] = lambda: None):
         self.agent = agent
         self.mode = mode
+        self.snapshot_frame = snapshot_frame   # the frame of the run's last snapshot, for the messages
         self.rollback = UpdateRollback(agent) if mode == "skip" else None
         self.skipped = 0
         self.consecutive = 0
@@ -131,15 +143,14 @@ class NonFiniteGuard:
             listed = ", ".join(bad[:5]) + (f" and {len(bad) - 5} more" if len(bad) > 5 else "")
             raise NonFiniteError(self._message(f"parameters {listed} are not finite ({when})", frame))
 
-    @staticmethod
-    def _message(what: str, frame: int) -> str:
-        return (f"Non-finite value at frame {frame:,}: {what}. The run stopped; its last snapshot, written "
-                "before this happened, is kept as it was. A learning rate that is too high, a reward of "
-                "extreme scale or a bad observation are the usual causes: lower the learning rate (agent.lr=...) "
-                "and resume with resume=<run dir>, or set on_nonfinite=skip to skip such updates.")
+    def _message(self, what: str, frame: int) -> str:
+        return (f"Non-finite value at frame {frame:,}: {what}. The run stopped. A learning rate that is too "
+                "high, a reward of extreme scale or a bad observation are the usual causes: lower the learning "
+                "rate (agent.lr=...) or set on_nonfinite=skip to skip such updates. "
+                + what_is_kept(self.snapshot_frame()))
 
 
-def check_env_output(reward: float, observation, frame: int) -> None:
+def check_env_output(reward: float, observation, frame: int, snapshot_frame: int | None = None) -> None:
     """Stop on a NaN/inf reward or (float) observation from the simulator, before it reaches the replay."""
     problem = None
     if not math.isfinite(reward):
@@ -148,9 +159,9 @@ def check_env_output(reward: float, observation, frame: int) -> None:
         problem = "an observation with NaN/inf entries"
     if problem:
         raise NonFiniteError(
-            f"The environment returned {problem} at frame {frame:,}. The run stopped before storing it; its "
-            "last snapshot is kept as it was. Check the simulator and its task (a physics blow-up, or a "
-            "wrapper dividing by zero), then resume with resume=<run dir>."
+            f"The environment returned {problem} at frame {frame:,}. The run stopped before storing it. Check "
+            "the simulator and its task (a physics blow-up, or a wrapper dividing by zero). "
+            + what_is_kept(snapshot_frame)
         )
 
 
@@ -158,12 +169,16 @@ class StopSignals:
     """Records SIGTERM/SIGUSR1/SIGUSR2 while training; :meth:`hand_over` passes one on after the snapshot.
 
     Handlers can only be installed from the main thread; elsewhere (a thread
-    pool) the signals keep their previous behaviour.
+    pool) the signals keep their previous behaviour. Once :meth:`hand_over` has
+    decided to stop, leaving the ``with`` block ignores these signals instead of
+    restoring their default action, so that the process ends with the stop's
+    exit code whatever arrives while it shuts down.
     """
 
     def __init__(self, signals: Iterable[signal.Signals] = STOP_SIGNALS):
         self.signals = tuple(signals)
         self.received: list[int] = []
+        self.stopping = False
         self._previous: dict[int, object] = {}
 
     def __enter__(self) -> "StopSignals":
@@ -174,7 +189,7 @@ class StopSignals:
 
     def __exit__(self, *exc) -> None:
         for signum, handler in self._previous.items():
-            signal.signal(signum, handler)
+            signal.signal(signum, signal.SIG_IGN if self.stopping else handler)
         self._previous.clear()
 
     def _record(self, signum: int, frame) -> None:
@@ -188,15 +203,17 @@ class StopSignals:
         """Pass the received signal to its previous handler; True if training should go on after it.
 
         A Python handler (submitit's) is called: it may requeue the job and exit.
-        With the default action (terminate) the caller stops instead.
+        With the default action (terminate, or Python's KeyboardInterrupt for
+        SIGINT) the caller stops instead.
         """
         signum = self.received.pop(0)
         self.received.clear()
         previous = self._previous.get(signum, signal.SIG_DFL)
-        if callable(previous):
+        if callable(previous) and previous is not signal.default_int_handler:
             previous(signum, None)
             return True
-        return previous == signal.SIG_IGN
+        self.stopping = previous != signal.SIG_IGN
+        return not self.stopping
 
     @staticmethod
     def name(signum: int) -> str:

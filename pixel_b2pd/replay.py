@@ -288,6 +288,12 @@ class ReplayBuffer:
                     f"The replay segment {path} is corrupt ({type(error).__name__}: {error}); the snapshot "
                     "cannot be resumed exactly. It has been left as it is."
                 ) from None
+            short = [field for field, array in arrays.items() if len(array) != hi - lo]
+            if short:
+                raise SnapshotError(
+                    f"The replay segment {path} holds fewer entries than its name says (steps {begin} to {end}; "
+                    f"{', '.join(short)} end early): it is not the file the snapshot wrote, which cannot be "
+                    "resumed exactly. It has been left as it is.")
             positions = np.arange(lo, hi) % self.capacity
             for field_name, field in self.fields.items():
                 # Later segments overwrite earlier ones: an entry rewritten after a restore is in both.

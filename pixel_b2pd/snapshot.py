@@ -11,14 +11,16 @@ already has a snapshot or logs (docs/runs.md, "Crashes, preemption and bad input
 
 from __future__ import annotations
 
+import errno
 import os
 import random
+import re
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from pixel_b2pd.errors import ConfigError, SnapshotError
+from pixel_b2pd.errors import ConfigError, SnapshotError, first_line
 from pixel_b2pd.files import atomic_write
 
 # 3: the conv encoder's features are flattened in (H, W, C) order (a trunk trained on format 2's would misread
@@ -29,12 +31,22 @@ LOG_NAMES = ("train.csv", "eval.csv")
 REQUIRED = ("identity", "counters", "agent", "replay", "rng", "config")
 
 __all__ = ["FORMAT_VERSION", "SNAPSHOT_NAME", "SnapshotError", "atomic_save", "load", "claim_run_dir",
-           "check_compatible", "config_changes", "rng_state", "set_rng_state", "submitit_job_id"]
+           "check_compatible", "config_changes", "make_run_dir", "rng_state", "set_rng_state", "submitit_job_id"]
 
 
 def atomic_save(payload: dict, path: Path) -> None:
-    """Write ``payload`` to ``path`` through a temporary file; a failure at any point keeps the previous one."""
-    atomic_write(path, lambda f: torch.save(payload, f))
+    """Write ``payload`` to ``path`` through a temporary file; a failure at any point keeps the previous one.
+
+    Raises OSError for every failed write: PyTorch's zip writer reports a full disk (or a file-size
+    limit) as a RuntimeError ("unexpected pos"), which becomes an OSError here.
+    """
+    def write(f) -> None:
+        try:
+            torch.save(payload, f)
+        except RuntimeError as error:
+            raise OSError(errno.EIO, f"torch.save could not write the file: {first_line(error)}") from error
+
+    atomic_write(path, write)
 
 
 def load(path: Path) -> dict:
@@ -48,10 +60,11 @@ def load(path: Path) -> dict:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as error:
         raise SnapshotError(
-            f"The snapshot {path} cannot be read ({type(error).__name__}: {str(error).splitlines()[0]}). "
+            f"The snapshot {path} cannot be read ({type(error).__name__}: {_load_failure(error)}). "
             "It is truncated, corrupt, or not a pixel_b2pd snapshot (only tensors, numbers and strings are "
-            "loaded, never code); it has been left as it is. Resume from another copy, or start a new run in "
-            "another directory."
+            "loaded, never code; a snapshot written by pixel_b2pd never needs more, so do not load it with "
+            "weights_only=False, which would run any code it holds); it has been left as it is. Resume from "
+            "another copy, or start a new run in another directory."
         ) from None
     found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
     if found != FORMAT_VERSION:
@@ -64,6 +77,26 @@ def load(path: Path) -> dict:
     if missing:
         raise SnapshotError(f"The snapshot {path} lacks {', '.join(missing)}; it has been left as it is.")
     return payload
+
+
+def _load_failure(error: Exception) -> str:
+    """What went wrong, without PyTorch's advice to retry with weights_only=False (unsafe for a foreign file)."""
+    found = re.search(r"WeightsUnpickler error:\s*(.+?)(?: Please use|\n|$)", str(error), re.S)
+    if found:
+        return f"it holds something other than tensors, numbers and strings: {found.group(1).strip()}"
+    return first_line(error)
+
+
+def make_run_dir(run_dir: Path) -> None:
+    """Create ``run_dir`` (and its parents) or say why it cannot be, as a :class:`ConfigError`."""
+    if run_dir.exists() and not run_dir.is_dir():
+        raise ConfigError(f"The run directory {run_dir} is a file, not a directory. Pick another run directory "
+                          "(hydra.run.dir=...), or resume=<the run's directory> if you meant to continue a run.")
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ConfigError(f"Cannot create the run directory {run_dir} ({first_line(error)}). Pick a writable "
+                          "place for it (hydra.run.dir=...); nothing was started.") from None
 
 
 def submitit_job_id() -> str | None:

@@ -20,13 +20,15 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pixel_b2pd import snapshot as snap
+from pixel_b2pd.snapshot import make_run_dir
 from pixel_b2pd.agents.base import Batch
-from pixel_b2pd.config import make_agent, resolve_device, resolve_precision
+from pixel_b2pd.config import make_agent, resolve_device, resolve_precision, store_options
 from pixel_b2pd.envs import TimeStep, make_env, rendering
-from pixel_b2pd.errors import LogWriteError, Preempted, SnapshotError
+from pixel_b2pd.errors import LogWriteError, Preempted, SnapshotError, SnapshotWriteError, first_line
 from pixel_b2pd.evaluation import QBias, TrajectoryRecorder
 from pixel_b2pd.guard import NonFiniteGuard, StopSignals, check_env_output
 from pixel_b2pd.launch import configure_torch_threads, job_variant
+from pixel_b2pd.lock import RunLock
 from pixel_b2pd.logger import Logger, MeanMetrics
 from pixel_b2pd.meta import RunMeta
 from pixel_b2pd.replay import ReplayBuffer
@@ -47,14 +49,25 @@ def _human_bytes(n: float) -> str:
 
 
 class Workspace:
-    def __init__(self, cfg: DictConfig, run_dir: Path):
+    def __init__(self, cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None):
+        """Validate ``cfg`` and take ``run_dir``; ``overrides`` (the command line's) are stored for resumes."""
         validate(cfg)
         # Resolved once: an unresolved ${tuned:...} is looked up again on every access (milliseconds each).
         OmegaConf.resolve(cfg)
         self.cfg = cfg
         # resume=<dir> continues that directory whatever Hydra's output directory is (e.g. under -m).
         self.run_dir = Path(run_dir if cfg.resume in (None, "auto") else cfg.resume)
-        self.run_dir.mkdir(parents=True, exist_ok=True)
+        make_run_dir(self.run_dir)
+        self.lock = RunLock(self.run_dir)
+        self.lock.acquire()
+        try:
+            self._set_up(overrides)
+        except BaseException:
+            self.lock.release()
+            raise
+
+    def _set_up(self, overrides: list[str] | None) -> None:
+        cfg = self.cfg
         self.job_id = snap.submitit_job_id()
         resume_payload, restart_logs = snap.claim_run_dir(self.run_dir, cfg.resume, self.job_id)
         self.device = resolve_device(cfg.device)
@@ -70,6 +83,7 @@ class Workspace:
         self.next_eval_frame = 0
         self.next_snapshot_frame = cfg.snapshot_every_frames
         self.last_snapshot_frame: int | None = None
+        self.failed_snapshots, self.snapshot_failure = 0, ""   # this session's failed snapshot writes, the last's cause
         self.started_at = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
         self.last_eval_return: float | None = None
         self._frames_since_eval, self._time_at_last_eval = 0, 0.0
@@ -90,7 +104,7 @@ class Workspace:
         )
         self._report_replay_memory()
 
-        self.nonfinite = NonFiniteGuard(self.agent, cfg.on_nonfinite)
+        self.nonfinite = NonFiniteGuard(self.agent, cfg.on_nonfinite, lambda: self.last_snapshot_frame)
 
         # -1: a restarted attempt drops every row of the one before it, which never reached a snapshot.
         resume_frame = self._load_snapshot(resume_payload) if resume_payload else -1 if restart_logs else None
@@ -98,19 +112,28 @@ class Workspace:
                              extra_train=("buffer_size",), extra_eval=("eval_time", *QBias.columns))
         video_dir = Path(cfg.video_dir) / f"{cfg.task.name}_{cfg.agent.name}_{cfg.obs.type}_s{cfg.seed}_{self.started_at}"
         self.video = VideoRecorder(video_dir if cfg.save_video else None, size=cfg.video_size)
-        try:
-            (self.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-        except OSError as error:
-            raise LogWriteError(f"Could not write {self.run_dir / 'config.yaml'} ({error}); nothing was "
-                                "started. Free some space or pick a writable run directory.") from None
+        self._write_options(overrides)
         self.trajectories = TrajectoryRecorder(
-            self.run_dir, cfg.trajectory_checkpoints, cfg.trajectory_episodes, cfg.trajectory_policy, cfg.obs.type,
+            self.run_dir, cfg.trajectory_checkpoints, cfg.trajectory_episodes, cfg.trajectory_policy,
             self._make_env, cfg.seed, start_frame=self.global_frame, resumed=resume_payload is not None)
         self.meta = RunMeta(self.run_dir, cfg, self.device, start_frame=self.global_frame, variant=job_variant())
 
     # ------------------------------------------------------------------ set-up
+    def _write_options(self, overrides: list[str] | None) -> None:
+        """config.yaml, and the command line a plain ``resume=<run dir>`` repeats: only once the run is accepted."""
+        try:
+            (self.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(self.cfg, resolve=True))
+            if overrides is not None:
+                store_options(self.run_dir, overrides)
+        except OSError as error:
+            raise LogWriteError(f"Could not write the options of the run to {self.run_dir} ({first_line(error)}); "
+                                "nothing was started. Free some space or pick a writable run directory.") from None
+
     def _make_env(self, seed: int):
         cfg = self.cfg
+        # The evaluation and trajectory environments' seeds are offsets of cfg.seed (< 2^32, validated), which
+        # the simulators' seeding (NumPy's RandomState) needs below 2^32.
+        seed %= 2**32
         return make_env(cfg.task.suite, cfg.task.name, cfg.obs.type, seed, cfg.action_repeat,
                         cfg.frame_stack, cfg.render_size, cfg.max_episode_frames)
 
@@ -150,7 +173,7 @@ class Workspace:
                     return False
                 action = self.agent.act(time_step.observation, self.global_step, eval_mode=True)
                 observation, time_step = time_step.observation, self.eval_env.step(action)
-                check_env_output(time_step.reward, time_step.observation, self.global_frame)
+                check_env_output(time_step.reward, time_step.observation, self.global_frame, self.last_snapshot_frame)
                 if q_bias is not None:
                     q_bias.add(observation, action, time_step)
                 self.video.record(self.eval_env)
@@ -246,10 +269,12 @@ class Workspace:
             }
             snap.atomic_save(payload, self.run_dir / snap.SNAPSHOT_NAME)
         except OSError as error:
+            self.failed_snapshots += 1
+            self.snapshot_failure = first_line(error)
             warnings.warn(
-                f"Could not write the snapshot of frame {self.global_frame:,} to {self.run_dir} ({error}); "
-                f"{self._kept_snapshot()} and training goes on. Free some disk space: the next snapshot is "
-                "tried at the next interval.", stacklevel=2)
+                f"Could not write the snapshot of frame {self.global_frame:,} to {self.run_dir} "
+                f"({self.snapshot_failure}); {self._kept_snapshot()} and training goes on. Free some disk "
+                "space: the next snapshot is tried at the next interval.", stacklevel=2)
             return False
         self.replay.prune(self.run_dir / "replay", replay_state)
         self.last_snapshot_frame = self.global_frame
@@ -262,18 +287,26 @@ class Workspace:
         except (KeyError, RuntimeError, ValueError) as error:
             raise SnapshotError(
                 f"The networks in the snapshot of {self.run_dir} do not fit this agent "
-                f"({str(error).splitlines()[0]}); it has been left as it is. Resume with the agent options it "
+                f"({first_line(error)}); it has been left as it is. Resume with the agent options it "
                 f"was written with (its config.yaml), or start a new run in another directory."
             ) from None
-        self.replay.restore(self.run_dir / "replay", payload["replay"])
-        counters = payload["counters"]
-        self.global_step = int(counters["global_step"])
-        self.global_episode = int(counters["global_episode"])
-        self.total_time = float(counters["total_time"])
-        self.next_eval_frame = int(counters["next_eval_frame"])
-        self.next_snapshot_frame = int(counters["next_snapshot_frame"])
-        self.started_at = counters["started_at"]
-        snap.set_rng_state(payload["rng"])
+        try:
+            self.replay.restore(self.run_dir / "replay", payload["replay"])
+            counters = payload["counters"]
+            self.global_step = int(counters["global_step"])
+            self.global_episode = int(counters["global_episode"])
+            self.total_time = float(counters["total_time"])
+            self.next_eval_frame = int(counters["next_eval_frame"])
+            self.next_snapshot_frame = int(counters["next_snapshot_frame"])
+            self.started_at = str(counters["started_at"])
+            snap.set_rng_state(payload["rng"])
+        except SnapshotError:
+            raise
+        except Exception as error:   # a malformed payload can fail in many ways; each is the same answer
+            raise SnapshotError(
+                f"The snapshot of {self.run_dir} is malformed ({type(error).__name__}: {first_line(error)}); it "
+                "has been left as it is. Resume from another copy, or start a new run in another directory."
+            ) from None
         self.replay.prune(self.run_dir / "replay", payload["replay"])
         self.last_snapshot_frame = self.global_frame
         # The simulator's own state is not in the snapshot: training restarts with a fresh episode from an
@@ -346,11 +379,11 @@ class Workspace:
                                   dynamic_ncols=True, file=sys.stderr, smoothing=0.05,
                                   mininterval=0.5 if self._progress_is_live else 60.0)
         updates_at, updates_clock = self.agent.num_updates, time.time()
-        episode = self._start_episode()
-        clock = time.time()
         status = "failed"
         try:
             with StopSignals() as signals:
+                episode = self._start_episode()
+                clock = time.time()
                 while self.global_frame < cfg.num_train_frames:
                     if signals.pending:
                         episode = self._stop_for_signal(signals, episode, train_metrics)
@@ -364,7 +397,8 @@ class Workspace:
                     if self.global_step >= seed_steps and self.global_step % self.agent.update_every_steps == 0:
                         self._update(train_metrics)
                     time_step = self.train_env.step(action)
-                    check_env_output(time_step.reward, time_step.observation, self.global_frame + repeat)
+                    check_env_output(time_step.reward, time_step.observation, self.global_frame + repeat,
+                                     self.last_snapshot_frame)
                     self.replay.add(time_step, action)
                     episode.add(time_step)
                     self.global_step += 1
@@ -398,21 +432,45 @@ class Workspace:
                 self._evaluate_if_due()
                 if episode.steps:
                     self._end_episode(episode, train_metrics)   # the budget ended mid-episode
-                self.save_snapshot()
+                if not self.save_snapshot():
+                    raise SnapshotWriteError(
+                        f"The run reached its budget of {cfg.num_train_frames:,} frames and its logs are complete, "
+                        f"but its final snapshot could not be written ({self.snapshot_failure}; "
+                        f"{self.failed_snapshots} snapshot write(s) of this session failed); "
+                        f"{self._kept_snapshot()}. Free some space, then resume={self.run_dir} continues from "
+                        "the kept snapshot (or resume=auto starts over if there is none).")
             status = "finished"
         except Preempted:
             status = "stopped"
             raise
         finally:
-            if self._progress is not None:
-                self._progress.close()
-            self.video.close()
-            self.logger.close()
-            # PyBullet allows a handful of physics servers per process: a sweep or a test session running
-            # many jobs in one process runs out unless each run releases its own.
-            self.train_env.close()
-            self.eval_env.close()
-            self.meta.finish(self.global_frame, status)
+            self._shut_down(status)
+
+    def _shut_down(self, status: str) -> None:
+        """Close what the run opened. A failure here is reported, and never hides the error that ended the run."""
+        steps = [("the progress bar", self._progress.close if self._progress is not None else None),
+                 ("the video", self.video.close), ("the logs", self.logger.close),
+                 # PyBullet allows a handful of physics servers per process: a sweep or a test session running
+                 # many jobs in one process runs out unless each run releases its own.
+                 ("the training environment", self.train_env.close), ("the evaluation environment", self.eval_env.close),
+                 ("meta.json", lambda: self.meta.finish(self.global_frame, status)),
+                 ("the run directory's lock", self.lock.release)]
+        failures = []
+        for what, close in steps:
+            if close is None:
+                continue
+            try:
+                close()
+            except Exception as error:
+                failures.append(f"closing {what} failed ({type(error).__name__}: {first_line(error)})")
+        if not failures:
+            return
+        if status != "finished":   # an error is already on its way out: it is the one to report
+            for failure in failures:
+                warnings.warn(f"While stopping, {failure}.", stacklevel=2)
+            return
+        raise LogWriteError(f"The run finished its budget and its snapshot is written, but {'; '.join(failures)}. "
+                            f"Its CSV logs and snapshot in {self.run_dir} are complete.")
 
 
 @dataclass

@@ -140,11 +140,33 @@ class ScheduleSpec:
         return True
 
 
-Rule = Integer | Real | Flag | Choice | Text | ScheduleSpec
+@dataclass(frozen=True)
+class FrameList:
+    def describe(self) -> str:
+        return "a list of frames (integers >= 0), e.g. [30000,50000,100000], or []"
+
+    def accepts(self, value: Any) -> bool:
+        return value is None or isinstance(value, list) and all(Integer(min=0).accepts(v) for v in value)
+
+
+@dataclass(frozen=True)
+class Bounds:
+    def describe(self) -> str:
+        return "a pair [low, high] of numbers with low < high"
+
+    def accepts(self, value: Any) -> bool:
+        return (isinstance(value, list) and len(value) == 2 and all(Real().accepts(v) for v in value)
+                and value[0] < value[1])
+
+
+Rule = Integer | Real | Flag | Choice | Text | ScheduleSpec | FrameList | Bounds
+
+# libx264 encodes only even frame sides; below this a video shows nothing useful.
+MIN_VIDEO_SIZE = 16
 
 # Top-level run options (cfgs/config.yaml). Each line: the rule, and what the option is, for the message.
 RUN_OPTIONS: dict[str, tuple[Rule, str]] = {
-    "seed": (Integer(min=0), "the seed of Python, NumPy, PyTorch and the environments"),
+    "seed": (Integer(min=0, max=2**32 - 1), "the seed of Python, NumPy, PyTorch and the environments"),
     "action_repeat": (Integer(min=1), "simulator steps per agent step"),
     "frame_stack": (Integer(min=1), "observations stacked into one"),
     "image_size": (Integer(min=1), "the side of the images the agent sees"),
@@ -171,6 +193,7 @@ RUN_OPTIONS: dict[str, tuple[Rule, str]] = {
     "adam_impl": (Choice(ADAM_IMPLS), "the implementation of Adam"),
     "q_bias": (Flag(), "whether evaluations measure the critic's bias"),
     "q_bias_tail_weight": (Real(gt=0, max=1), "the largest weight of a truncated episode's unseen return"),
+    "trajectory_checkpoints": (FrameList(), "the frames at which the exploring policy's trajectories are recorded"),
     "trajectory_episodes": (Integer(min=1), "episodes recorded at each trajectory checkpoint"),
     "trajectory_policy": (Choice(("explore", "eval")), "the policy of the recorded trajectories"),
 }
@@ -194,6 +217,7 @@ AGENT_OPTIONS: dict[str, tuple[Rule, str]] = {
     "prior_state_noise": (Real(min=0), "the noisy-prior study's state noise"),
     "prior_action_noise": (Real(min=0), "the noisy-prior study's action noise"),
     "init_temperature": (Real(gt=0), "the initial entropy temperature"),
+    "log_std_bounds": (Bounds(), "the range of the policy's log standard deviation"),
 }
 
 # Agent options by name pattern, first match wins.
@@ -450,6 +474,17 @@ def _cross_option_problems(values: dict) -> list[str]:
             f"max_episode_frames={values['max_episode_frames']} is shorter than one agent step "
             f"(action_repeat={values['action_repeat']}); use max_episode_frames >= {values['action_repeat']} or null."
         )
+    if _ints(values, "video_size") and values.get("save_video") and (
+            values["video_size"] % 2 or values["video_size"] < MIN_VIDEO_SIZE):
+        problems.append(
+            f"video_size={values['video_size']} cannot be encoded: the mp4 encoder (libx264) needs an even frame "
+            f"side, and below {MIN_VIDEO_SIZE} pixels a video shows nothing. Use an even video_size >= "
+            f"{MIN_VIDEO_SIZE} (e.g. video_size={max(MIN_VIDEO_SIZE, values['video_size'] + values['video_size'] % 2)}).")
+    if values.get("trajectory_checkpoints") and values.get("obs", {}).get("type") != "state":
+        problems.append(
+            "trajectory_checkpoints records the states visited, which are the observations only with obs=state: "
+            "run the toy figure's agents with obs=state, or set trajectory_checkpoints=[].")
+    problems += _augmentation_problems(values)
     if values.get("obs", {}).get("type") == "pixels" and _ints(values, "image_size", "render_size", "frame_stack"):
         if values["render_size"] < values["image_size"]:
             problems.append(
@@ -458,6 +493,25 @@ def _cross_option_problems(values: dict) -> list[str]:
             )
         problems += _encoder_problems(values["image_size"], 3 * values["frame_stack"])
     return problems
+
+
+def _augmentation_problems(values: dict) -> list[str]:
+    """The agent's augmentation built as the agent builds it (rendered frames to image_size), to name its errors.
+
+    With obs=state nothing is augmented, but a misspelt name is still reported.
+    """
+    from pixel_b2pd.augment import make_augmentation
+
+    spec = values.get("agent", {}).get("augmentation")
+    if spec is None or not _ints(values, "render_size", "image_size"):
+        return []
+    pixels = values.get("obs", {}).get("type") == "pixels"
+    try:
+        make_augmentation(spec, "pixels", values["render_size"] if pixels else None,
+                          values["image_size"] if pixels else None)
+    except ValueError as error:
+        return [f"agent.augmentation={spec!r}: {error}"]
+    return []
 
 
 def _encoder_problems(image_size: int, channels: int) -> list[str]:

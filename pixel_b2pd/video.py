@@ -7,6 +7,8 @@ time spent encoding is summed in ``encode_seconds`` (the benchmark reports it).
 
 from __future__ import annotations
 
+import contextlib
+import os
 import queue
 import threading
 import time
@@ -54,10 +56,17 @@ class VideoRecorder:
                 return
             path, frames = item
             start = time.perf_counter()
+            # Encoded beside its name and renamed once complete, so that a failed encoding leaves no empty file.
+            partial = path.with_name(f"{path.stem}.partial{path.suffix}")
             try:
                 path.parent.mkdir(parents=True, exist_ok=True)
-                imageio.mimsave(path, frames, fps=self.fps, macro_block_size=1)
+                imageio.mimsave(partial, frames, fps=self.fps, macro_block_size=1)
+                if partial.stat().st_size == 0:
+                    raise OSError("the encoder wrote an empty file")
+                os.replace(partial, path)
             except Exception as error:  # a video is not worth losing the run over
+                with contextlib.suppress(OSError):
+                    partial.unlink(missing_ok=True)
                 warnings.warn(f"Could not write evaluation video {path}: {error}. Training goes on.")
             self.encode_seconds += time.perf_counter() - start
 

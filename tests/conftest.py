@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -43,16 +44,27 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 torch.set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
 
 
+@pytest.fixture(autouse=True)
+def restore_stop_signal_handlers():
+    """A run stopped by a signal in-process leaves the stop signals ignored (as its process is about to exit)."""
+    from pixel_b2pd.guard import STOP_SIGNALS
+
+    handlers = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
+    yield
+    for signum, handler in handlers.items():
+        signal.signal(signum, handler)
+
+
 def compose_config(*overrides: str) -> DictConfig:
     with initialize_config_dir(str(REPO / "cfgs"), version_base="1.3"):
         return compose("config", overrides=list(overrides))
 
 
-def state_workspace(run_dir: Path, *overrides: str):
+def state_workspace(run_dir: Path, *overrides: str, **kwargs):
     """An in-process :class:`~pixel_b2pd.trainer.Workspace` of a STATE_TINY run with ``overrides``."""
     from pixel_b2pd.trainer import Workspace
 
-    return Workspace(compose_config(*STATE_TINY, *overrides), run_dir)
+    return Workspace(compose_config(*STATE_TINY, *overrides), run_dir, **kwargs)
 
 
 def run_train(run_dir: Path, *overrides: str, check: bool = True, env: dict | None = None,

@@ -5,6 +5,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from conftest import REPO, compose_config
+from pixel_b2pd.errors import ConfigError
 
 
 def test_paper_task_carries_drqv2_per_task_settings():
@@ -62,7 +63,51 @@ def test_resume_restores_the_runs_options_and_the_command_line_wins(tmp_path, ca
     assert with_resumed_options(line) == ["task=toy", "obs=state", "seed=2", *line]
     assert with_resumed_options(["resume=auto", "seed=4"]) == ["resume=auto", "seed=4"]
     assert with_resumed_options(["seed=4"]) == ["seed=4"]
+    (tmp_path / "elsewhere").mkdir()   # a directory without stored options: the command line as it is
     assert with_resumed_options([f"resume={tmp_path / 'elsewhere'}"]) == [f"resume={tmp_path / 'elsewhere'}"]
     (tmp_path / ".hydra" / "overrides.yaml").write_text("- task=toy\n  - : [\n")
     assert with_resumed_options([f"resume={tmp_path}"]) == [f"resume={tmp_path}"]
     assert "unreadable" in capsys.readouterr().err
+
+
+def test_the_projects_own_record_of_the_options_wins_over_hydras(tmp_path):
+    from pixel_b2pd.config import OPTIONS_NAME, with_resumed_options
+
+    (tmp_path / ".hydra").mkdir()
+    (tmp_path / ".hydra" / "overrides.yaml").write_text("- task=hopper\n")   # what a refused command wrote
+    (tmp_path / OPTIONS_NAME).write_text("- task=toy\n- seed=2\n")
+    assert with_resumed_options([f"resume={tmp_path}"]) == ["task=toy", "seed=2", f"resume={tmp_path}"]
+
+
+def test_a_resume_that_names_no_run_directory_is_refused_and_creates_nothing(tmp_path):
+    from pixel_b2pd.config import with_resumed_options
+
+    missing = tmp_path / "no" / "run"
+    with pytest.raises(ConfigError, match="no such directory.*nothing was created"):
+        with_resumed_options([f"resume={missing}"])
+    assert not (tmp_path / "no").exists()
+    (tmp_path / "snapshot.pt").write_bytes(b"")
+    with pytest.raises(ConfigError, match=f"is a file.*resume={tmp_path}[.]"):
+        with_resumed_options([f"resume={tmp_path / 'snapshot.pt'}"])
+
+
+def test_a_run_directory_that_cannot_be_written_is_refused_before_hydra_creates_it(tmp_path):
+    from pixel_b2pd.config import check_run_dir_writable
+
+    (tmp_path / "file").write_text("")
+    for bad in (tmp_path / "file" / "run", "/proc/pixel_b2pd_test/run"):
+        with pytest.raises(ConfigError, match="cannot be created or written.*hydra.run.dir="):
+            check_run_dir_writable([f"hydra.run.dir={bad}"])
+    check_run_dir_writable([f"hydra.run.dir={tmp_path / 'new' / 'run'}"])
+    assert (tmp_path / "new" / "run").is_dir()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("argument", ["resume={tmp}/missing", "resume={tmp}/snapshot.pt", "hydra.run.dir={tmp}/file/run"])
+def test_train_py_refuses_unusable_paths_with_exit_64_and_no_traceback(tmp_path, argument):
+    (tmp_path / "snapshot.pt").write_bytes(b"")
+    (tmp_path / "file").write_text("")
+    result = subprocess.run([sys.executable, str(REPO / "train.py"), argument.format(tmp=tmp_path)], cwd=REPO,
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 64 and "Traceback" not in result.stderr, result.stderr[-2000:]
+    assert not (tmp_path / "missing").exists()

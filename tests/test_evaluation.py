@@ -98,20 +98,16 @@ def test_trajectories_at_checkpoints_leave_the_training_run_unchanged(tmp_path):
     assert [p.name for p in paths] == ["toy_heatmap.png", "toy_heatmap.pdf"]
 
 
-def test_trajectory_checkpoints_need_state_observations_and_frames(tmp_path):
-    def recorder(checkpoints, obs_type):
-        return TrajectoryRecorder(tmp_path, checkpoints, 10, "explore", obs_type, make_env=None, seed=1,
+def test_trajectory_checkpoints_are_recorded_in_frame_order(tmp_path):
+    def recorder(checkpoints):
+        return TrajectoryRecorder(tmp_path, checkpoints, 10, "explore", make_env=None, seed=1,
                                   start_frame=0, resumed=False)
 
-    with pytest.raises(ConfigError, match="only with obs=state"):
-        recorder([0], "pixels")
-    with pytest.raises(ConfigError, match="list of frames"):
-        recorder(["soon"], "state")
-    assert recorder([], "pixels").due(10**9) is False
-    assert recorder([0, 5000, 100], "state").pending == [0, 100, 5000]
+    assert recorder([]).due(10**9) is False
+    assert recorder([0, 5000, 100]).pending == [0, 100, 5000]
 
 
 def test_a_resumed_run_records_only_the_checkpoints_after_its_snapshot(tmp_path):
-    resumed = TrajectoryRecorder(tmp_path, [100, 200, 300], 1, "eval", "state", make_env=None, seed=1,
+    resumed = TrajectoryRecorder(tmp_path, [100, 200, 300], 1, "eval", make_env=None, seed=1,
                                  start_frame=200, resumed=True)
     assert resumed.pending == [300] and not resumed.due(299) and resumed.due(300)

@@ -16,8 +16,8 @@ from conftest import REPO, STATE_TINY, read_csv, run_train, state_workspace
 from pixel_b2pd import snapshot as snap
 from pixel_b2pd.errors import NonFiniteError, Preempted
 from pixel_b2pd.faults import log_problems
-from pixel_b2pd.guard import (NonFiniteGuard, StopSignals, UpdateRollback, check_env_output, first_nonfinite,
-                              nonfinite_parameters)
+from pixel_b2pd.guard import (STOP_SIGNALS, NonFiniteGuard, StopSignals, UpdateRollback, check_env_output,
+                              first_nonfinite, nonfinite_parameters)
 
 pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
 
@@ -86,7 +86,7 @@ def test_stop_mode_raises_naming_the_loss_and_frame():
     agent = TinyAgent()
     guard = NonFiniteGuard(agent, "stop")
     guard.before_update()
-    with pytest.raises(NonFiniteError, match="frame 1,234: loss = nan.*last snapshot.*on_nonfinite=skip"):
+    with pytest.raises(NonFiniteError, match="frame 1,234: loss = nan.*on_nonfinite=skip.*nothing to resume"):
         guard.after_update(agent.step(poison=True), 1234)
 
 
@@ -126,9 +126,55 @@ def test_stop_signals_are_recorded_and_handed_to_the_previous_handler():
             os.kill(os.getpid(), signal.SIGTERM)   # no handler before ours: the default is to stop
             assert signals.name(signals.received[0]) == "SIGTERM"
             assert signals.hand_over() is False
-        assert signal.getsignal(signal.SIGUSR1) is not signals._record   # the previous handlers are back
+        assert signal.getsignal(signal.SIGUSR1) is not signals._record
     finally:
         signal.signal(signal.SIGUSR1, previous)
+
+
+def test_the_previous_handlers_are_back_when_training_ends_without_a_stop():
+    previous = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
+    with StopSignals():
+        pass
+    assert {signum: signal.getsignal(signum) for signum in STOP_SIGNALS} == previous
+
+
+def test_ctrl_c_is_a_stop_signal_and_later_signals_are_ignored_once_stopping():
+    with StopSignals() as signals:
+        os.kill(os.getpid(), signal.SIGINT)   # recorded: no KeyboardInterrupt in the middle of a step
+        assert signals.name(signals.received[0]) == "SIGINT"
+        assert signals.hand_over() is False   # Python's KeyboardInterrupt handler is the default: stop
+    for signum in STOP_SIGNALS:   # the process is on its way out with the stop's exit code
+        assert signal.getsignal(signum) == signal.SIG_IGN
+    os.kill(os.getpid(), signal.SIGTERM)   # would end the test process (143) otherwise
+
+
+def test_nonfinite_messages_say_whether_there_is_a_snapshot_to_resume():
+    agent = TinyAgent()
+    assert "nothing to resume" in NonFiniteGuard(agent, "stop")._message("critic_loss = nan", 64)
+    kept = NonFiniteGuard(agent, "stop", lambda: 60)._message("critic_loss = nan", 64)
+    assert "last snapshot (frame 60)" in kept and "resume=<run dir>" in kept
+    with pytest.raises(NonFiniteError, match="nothing to resume"):
+        check_env_output(float("nan"), np.zeros(3, np.float32), 5)
+    with pytest.raises(NonFiniteError, match="frame 30"):
+        check_env_output(float("nan"), np.zeros(3, np.float32), 5, snapshot_frame=30)
+
+
+@pytest.mark.parametrize("stop", ["SIGTERM", "SIGINT"])
+def test_repeated_stop_signals_still_end_with_a_snapshot_and_exit_75(tmp_path, stop):
+    process = subprocess.Popen([sys.executable, str(REPO / "train.py"), *STATE_TINY, "num_train_frames=100000",
+                                f"hydra.run.dir={tmp_path}"], cwd=REPO, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not (tmp_path / "train.csv").exists() or len(read_csv(tmp_path / "train.csv")) < 3:
+        assert time.time() < deadline and process.poll() is None
+        time.sleep(0.1)
+    while process.poll() is None:   # a burst, as an impatient user or a scheduler sends them
+        process.send_signal(getattr(signal, stop))
+        time.sleep(0.01)
+    assert process.wait() == 75, process.stderr.read()[-3000:]
+    stderr = process.stderr.read()
+    assert f"Stopped by {stop}" in stderr and "Traceback" not in stderr
+    assert snap.load(tmp_path / snap.SNAPSHOT_NAME)["counters"]["frame"] >= 90
 
 
 # ---------------------------------------------------------------------- in a training run

@@ -58,3 +58,24 @@ def test_pixel_run_without_gl_fails_before_training_with_the_packages_to_install
                            cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
     assert state.returncode == 0, state.stderr[-3000:]
     assert (tmp_path / "state" / "eval.csv").exists()
+
+
+def test_an_unknown_mujoco_gl_disables_rendering_instead_of_breaking_imports(monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", "nonsense")
+    monkeypatch.delenv("PIXEL_B2PD_GL_CHECKED", raising=False)
+    rendering.configure()
+    assert os.environ["MUJOCO_GL"] == "disable"   # a value MuJoCo's import accepts
+    with pytest.raises(rendering.RenderingUnavailable, match="MUJOCO_GL=nonsense is not an OpenGL backend.*egl"):
+        rendering.require()
+
+
+def test_state_runs_train_and_pixel_runs_are_refused_under_an_unknown_mujoco_gl(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "PIXEL_B2PD_GL_CHECKED"}
+    env["MUJOCO_GL"] = "nonsense"
+    state = subprocess.run([sys.executable, str(REPO / "train.py"), f"hydra.run.dir={tmp_path}/state", *TINY,
+                            "task=cartpole_swingup", "obs=state", "num_train_frames=60"],
+                           cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+    assert state.returncode == 0, state.stderr[-3000:]
+    pixels = subprocess.run([sys.executable, str(REPO / "train.py"), f"hydra.run.dir={tmp_path}/pixels", *TINY],
+                            cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+    assert pixels.returncode == 64 and "MUJOCO_GL=nonsense" in pixels.stderr and "Traceback" not in pixels.stderr

@@ -1,16 +1,20 @@
 """Snapshots hold data only, load with weights_only=True, and are never overwritten when they cannot be used."""
 
 import errno
+import json
 import os
 import pickle
 import shutil
+import subprocess
+import sys
 
+import numpy as np
 import pytest
 import torch
 
 from conftest import read_csv, state_workspace
 from pixel_b2pd import snapshot as snap
-from pixel_b2pd.errors import ConfigError, SnapshotError
+from pixel_b2pd.errors import ConfigError, SnapshotError, SnapshotWriteError
 
 def train(run_dir, *overrides):
     workspace = state_workspace(run_dir, *overrides)
@@ -167,3 +171,75 @@ def test_a_resume_from_a_snapshot_at_an_evaluation_frame_logs_that_evaluation_on
     train(tmp_path, f"resume={tmp_path}", "num_train_frames=150")
     assert [r["frame"] for r in read_csv(tmp_path / "eval.csv")] == ["0", "60", "120"]
     assert [r["frame"] for r in read_csv(tmp_path / "train.csv")] == ["30", "60", "90", "120", "150"]
+
+
+def test_a_full_disk_inside_torch_save_is_a_write_failure_that_keeps_the_previous_file(tmp_path):
+    # A file-size limit makes the zip writer fail the way a full disk does ("unexpected pos", a RuntimeError).
+    code = """
+import resource, signal, sys, torch
+from pathlib import Path
+from pixel_b2pd import snapshot as snap
+path = Path(sys.argv[1])
+snap.atomic_save({"small": torch.zeros(4)}, path)
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+resource.setrlimit(resource.RLIMIT_FSIZE, (1 << 20, 1 << 20))
+try:
+    snap.atomic_save({"large": torch.zeros(1 << 20)}, path)
+except OSError as error:
+    print("OSError", error)
+"""
+    path = tmp_path / snap.SNAPSHOT_NAME
+    result = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120)
+    assert result.stdout.startswith("OSError"), result.stderr[-2000:]
+    assert set(torch.load(path, weights_only=True)) == {"small"}
+    assert [p.name for p in tmp_path.iterdir()] == [snap.SNAPSHOT_NAME]   # no temporary file left
+
+
+@pytest.mark.slow
+def test_a_run_whose_final_snapshot_cannot_be_written_ends_with_exit_code_74(tmp_path, monkeypatch):
+    def disk_full(payload, path):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(snap, "atomic_save", disk_full)
+    with pytest.warns(UserWarning, match="Could not write the snapshot"):
+        with pytest.raises(SnapshotWriteError, match=r"final snapshot could not be written .*No space left.*"
+                                                     r"2 snapshot write\(s\).*there is no earlier snapshot"):
+            train(tmp_path)
+    assert SnapshotWriteError.exit_code == 74
+    assert [r["frame"] for r in read_csv(tmp_path / "eval.csv")] == ["0", "60"]   # the logs are complete
+    assert json.loads((tmp_path / "meta.json").read_text())["status"] == "failed"
+
+
+@pytest.mark.parametrize("damage, message", [
+    ("empty", r"cannot be read \(EOFError"),
+    ("rng", "malformed .*KeyError"),
+    ("segment", "fewer entries than its name says"),
+])
+def test_every_malformed_snapshot_is_the_unreadable_snapshot_error(finished, damage, message):
+    path = finished / snap.SNAPSHOT_NAME
+    if damage == "empty":
+        path.write_bytes(b"")
+    elif damage == "rng":
+        payload = torch.load(path, weights_only=True)
+        del payload["rng"]["numpy"]
+        torch.save(payload, path)
+    else:
+        payload = torch.load(path, weights_only=True)
+        name, begin, end = payload["replay"]["segments"][-1]
+        with np.load(finished / "replay" / name) as data:
+            arrays = {key: data[key][:-1] for key in data.files}
+        np.savez(finished / "replay" / name, **arrays)
+    before = path.read_bytes()
+    with pytest.raises(SnapshotError, match=message):
+        train(finished, f"resume={finished}", "num_train_frames=150")
+    assert path.read_bytes() == before
+
+
+def test_the_refusal_of_a_foreign_pickle_never_advises_weights_only_false(tmp_path):
+    path = tmp_path / snap.SNAPSHOT_NAME
+    torch.save({"format": snap.FORMAT_VERSION, "agent": RunsCode}, path)
+    with pytest.raises(SnapshotError) as error:
+        snap.load(path)
+    message = str(error.value)
+    assert "Unsupported global" in message and "will likely succeed" not in message
+    assert "never needs more, so do not load it with weights_only=False" in message

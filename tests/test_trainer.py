@@ -4,9 +4,12 @@ import csv
 
 import imageio.v3 as iio
 import pytest
+import yaml
 from omegaconf import OmegaConf
 
 from conftest import STATE_TINY, TINY, read_csv, run_train, state_workspace
+from pixel_b2pd.config import OPTIONS_NAME
+from pixel_b2pd.errors import LogWriteError, SnapshotError
 
 pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
 
@@ -147,3 +150,44 @@ def test_the_progress_bar_names_each_phase_and_shows_updates_per_second(tmp_path
     assert phases[-2:] == ["eval 1/2", "eval 2/2"], "the evaluation at the end of the budget"
     assert any("updates/s" in p and float(p["updates/s"]) > 0 for p in postfixes)
     assert any("eval_return" in p for p in postfixes)
+
+
+def test_an_error_while_shutting_down_never_hides_the_one_that_ended_the_run(tmp_path, monkeypatch):
+    workspace = state_workspace(tmp_path)
+
+    def disk_full(kind, row):
+        raise LogWriteError("Could not write train.csv (No space left on device).")
+
+    def meta_fails(frame, status):
+        raise OSError(28, "No space left on device")
+
+    workspace.logger.log = disk_full
+    monkeypatch.setattr(workspace.meta, "finish", meta_fails)
+    with pytest.warns(UserWarning, match="While stopping, closing meta.json failed"):
+        with pytest.raises(LogWriteError, match="train.csv"):
+            workspace.train()
+    assert not workspace.lock.held   # released after the failing step
+
+
+def test_a_shutdown_failure_after_a_finished_run_is_a_log_write_error(tmp_path, monkeypatch):
+    workspace = state_workspace(tmp_path)
+    monkeypatch.setattr(workspace.meta, "finish", lambda frame, status: (_ for _ in ()).throw(OSError("read-only")))
+    with pytest.raises(LogWriteError, match="closing meta.json failed .*snapshot in .* are complete"):
+        workspace.train()
+
+
+def test_the_options_a_resume_repeats_are_stored_only_once_a_run_is_accepted(tmp_path):
+    state_workspace(tmp_path, overrides=["task=cartpole_swingup", "seed=1"]).train()
+    assert yaml.safe_load((tmp_path / OPTIONS_NAME).read_text()) == ["task=cartpole_swingup", "seed=1"]
+    with pytest.raises(SnapshotError, match="another configuration"):
+        state_workspace(tmp_path, f"resume={tmp_path}", "seed=5", overrides=["seed=5", f"resume={tmp_path}"])
+    assert yaml.safe_load((tmp_path / OPTIONS_NAME).read_text()) == ["task=cartpole_swingup", "seed=1"]
+
+
+def test_a_refused_resume_changes_nothing_a_later_resume_does(tmp_path):
+    run_train(tmp_path, *STATE_TINY)
+    refused = run_train(tmp_path, f"resume={tmp_path}", "task=cartpole_balance", check=False)
+    assert refused.returncode == 65 and "another configuration" in refused.stderr
+    result = run_train(tmp_path, f"resume={tmp_path}", "num_train_frames=150")
+    assert "changed options: num_train_frames: 90 -> 150" in result.stdout
+    assert OmegaConf.load(tmp_path / "config.yaml").task.name == "cartpole_swingup"

@@ -29,7 +29,7 @@ def problems(*overrides: str, base=STATE) -> str:
     (["nstep=2.5"], ["nstep=2.5", "an integer"]),
     (["discount=1.5"], ["discount=1.5", "> 0 and <= 1"]),
     (["discount=0"], ["discount=0", "> 0"]),
-    (["seed=-1"], ["seed=-1", "an integer >= 0"]),
+    (["seed=-1"], ["seed=-1", "an integer from 0 to"]),
     (["num_train_frames=-5"], ["num_train_frames=-5", ">= 0"]),
     (["eval_every_frames=0"], ["eval_every_frames=0", ">= 1"]),
     (["snapshot_every_frames=0"], ["snapshot_every_frames=0", ">= 1"]),
@@ -50,6 +50,15 @@ def problems(*overrides: str, base=STATE) -> str:
     (["device=cuda:7"] if torch.cuda.is_available() else ["device=cuda"],
      ["cuda:7 does not exist"] if torch.cuda.is_available() else ["sees no CUDA GPU", "device=cpu"]),
     (["task.suite=bullet"], ["simulator suite 'bullet'", "known: dmc, mujoco, pybullet, toy"]),
+    (["seed=4294967296"], ["seed=4294967296", "an integer from 0 to 4294967295"]),
+    (["agent=sac", "agent.log_std_bounds=[2,-5]"], ["agent.log_std_bounds=[2, -5]", "low < high"]),
+    (["trajectory_checkpoints=5"], ["trajectory_checkpoints=5", "a list of frames"]),
+    (["trajectory_checkpoints=[soon]"], ["trajectory_checkpoints=['soon']", "a list of frames"]),
+    (["obs=pixels", "trajectory_checkpoints=[0]"], ["only with obs=state"]),
+    (["save_video=true", "video_size=33"], ["video_size=33 cannot be encoded", "video_size=34"]),
+    (["save_video=true", "video_size=1"], ["video_size=1 cannot be encoded", "video_size=16"]),
+    (["agent.augmentation=shiftt"], ["agent.augmentation='shiftt'", "Unknown augmentation 'shiftt'"]),
+    (["obs=pixels", "agent=rad", "agent.augmentation=flip"], ["renders 100x100 frames", "no 'crop'"]),
 ])
 def test_bad_option_is_refused_with_what_to_do(overrides, expected):
     message = problems(*overrides)

@@ -17,6 +17,8 @@ import sys
 from pixel_b2pd.errors import ConfigError
 
 CANDIDATES = ("egl", "osmesa")
+# The MUJOCO_GL values that both MuJoCo and dm_control accept on Linux; anything else makes their import fail.
+KNOWN_VALUES = ("egl", "osmesa", "glfw", "disable", "disabled", "off", "false", "0")
 
 # Set in the environment so that child processes (sweep workers, tests) inherit
 # the decision instead of probing again.
@@ -71,6 +73,12 @@ def configure() -> None:
     if os.environ.get(_DECISION_VAR):
         return
     requested = os.environ.get("MUJOCO_GL")
+    if requested and requested.strip().lower() not in KNOWN_VALUES:
+        # MuJoCo's import would raise on it, even for runs that never render: disable rendering instead and
+        # let require() explain it to the runs that do.
+        os.environ["MUJOCO_GL"] = _DISABLED
+        os.environ[_DECISION_VAR] = f"invalid: {requested}"
+        return
     if requested:
         if requested in CANDIDATES:
             os.environ.setdefault("PYOPENGL_PLATFORM", requested)
@@ -105,6 +113,13 @@ def require() -> str:
             f"({error}). Rendering pixels needs it: on Debian/Ubuntu install {hint} "
             f"(apt-get install ...), or set MUJOCO_GL to another backend (egl or osmesa), "
             f"or unset it to let pixel_b2pd try EGL then OSMesa. State-only runs (obs=state) need no OpenGL."
+        )
+    if decision.startswith("invalid: "):
+        raise RenderingUnavailable(
+            f"MUJOCO_GL={decision[len('invalid: '):]} is not an OpenGL backend MuJoCo knows, and this run renders "
+            "pixels. Set MUJOCO_GL=egl (headless machines, GPUs), MUJOCO_GL=osmesa (software) or MUJOCO_GL=glfw "
+            "(a display), or unset it to let pixel_b2pd try EGL then OSMesa. Runs with obs=state and "
+            "save_video=false need no OpenGL and go ahead with any value."
         )
     if decision.startswith("failed"):
         raise RenderingUnavailable(

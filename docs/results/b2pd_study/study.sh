@@ -7,6 +7,8 @@
 # their console output to OUT_DIR/<name>/s<seed>.log. A run whose eval.csv already reaches the budget is
 # skipped and the others continue from their snapshots (resume=auto), so a stopped stage resumes by running
 # the same command again, and raising "frames:" extends the finished runs.
+# Environment: JOBS (runs at a time, default 2), MATCH (a glob; only configurations whose name matches run,
+# default all), e.g. MATCH='hopper/*' JOBS=1 to keep one core free or to split a stage between two queues.
 set -euo pipefail
 stage=${1:?usage: study.sh STAGE_FILE OUT_DIR [SEEDS...]}
 out=${2:?usage: study.sh STAGE_FILE OUT_DIR [SEEDS...]}
@@ -30,8 +32,9 @@ mkdir -p "$out"
 for seed in $seeds; do
   for config in "${configs[@]}"; do
     read -r name overrides <<<"$config"
+    [[ "$name" == ${MATCH:-*} ]] || continue
     dir="$out/$name/s$seed"
     [ -f "$dir/eval.csv" ] && grep -q "^$frames," "$dir/eval.csv" && continue
     echo "mkdir -p $dir && python train.py $common num_train_frames=$frames seed=$seed $overrides resume=auto hydra.run.dir=$dir >> $dir.log 2>&1"
   done
-done | xargs -P 2 -I{} bash -c "{}"
+done | xargs -P "${JOBS:-2}" -I{} bash -c "{}"
