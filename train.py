@@ -1,9 +1,9 @@
 """Train an agent: ``python train.py task=walker_walk agent=drqv2 [obs=state] [seed=3] [save_video=true]``.
 
 Every option is in cfgs/; see the README for the common ones. A run that stops
-for a reason it can explain (bad configuration, unusable snapshot, NaN,
-unwritable log, preemption) prints the reason without a traceback and exits
-with the code listed in pixel_b2pd/errors.py.
+for a reason it can explain (bad configuration, busy or unusable run directory,
+NaN, unwritable log or snapshot, preemption) prints the reason without a
+traceback and exits with the code listed in the README and pixel_b2pd/errors.py.
 """
 
 import sys
@@ -14,26 +14,20 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from pixel_b2pd.config import check_run_dir_writable, install, with_resumed_options
-from pixel_b2pd.errors import INTERRUPTED_EXIT_CODE, RunError
+from pixel_b2pd.errors import ConfigError, RunError
 
 install()
+started = False   # whether Hydra accepted the command line and called main()
 
 
 @hydra.main(config_path="cfgs", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from pixel_b2pd.trainer import Workspace
+    from pixel_b2pd.trainer import run
 
+    global started
+    started = True
     hydra_cfg = HydraConfig.get()
-    try:
-        workspace = Workspace(cfg, Path(hydra_cfg.runtime.output_dir), overrides=list(hydra_cfg.overrides.task))
-        workspace.train()
-    except RunError as error:
-        print(f"\n{error}", file=sys.stderr, flush=True)
-        sys.exit(error.exit_code)
-    except KeyboardInterrupt:   # Ctrl-C while the run is being built; once it trains, Ctrl-C is SIGTERM's stop
-        print("\nInterrupted before training started; no snapshot was written and nothing to keep.",
-              file=sys.stderr, flush=True)
-        sys.exit(INTERRUPTED_EXIT_CODE)
+    sys.exit(run(cfg, Path(hydra_cfg.runtime.output_dir), list(hydra_cfg.overrides.task)))
 
 
 if __name__ == "__main__":
@@ -46,14 +40,13 @@ if __name__ == "__main__":
     try:
         main()
     except SystemExit as stop:
-        # Hydra exits 1 after its own message, which for an override of a missing key is only "not in
-        # struct": compose again, after the failure only, to name the keys meant.
-        from pixel_b2pd.errors import ConfigError
+        if stop.code != 1 or started:
+            raise
+        # Hydra refused the command line (an unknown task, agent or key, a malformed override) after its own
+        # message, which for an override of a missing key is only "not in struct": name the keys meant.
         from pixel_b2pd.validation import missing_key_message
 
-        problem = stop.code == 1 and missing_key_message(
-            [arg for arg in sys.argv[1:] if "=" in arg and not arg.startswith("-")])
+        problem = missing_key_message([arg for arg in sys.argv[1:] if "=" in arg and not arg.startswith("-")])
         if problem:
             print(problem, file=sys.stderr)
-            sys.exit(ConfigError.exit_code)
-        raise
+        sys.exit(ConfigError.exit_code)

@@ -7,12 +7,31 @@
     kills survived, frames lost per kill, corrupt snapshots, replay mismatches,
     duplicated or missing rows in train.csv and eval.csv.
 
+``python -m pixel_b2pd.faults signals --kills 10 [-- OVERRIDES...]``
+    the same with a burst of 2-5 SIGTERMs a few milliseconds apart instead of
+    a kill: each must end with exit code 75 and a snapshot that resumes.
+
+``python -m pixel_b2pd.faults concurrent --kills 3 [-- OVERRIDES...]``
+    starts a second ``train.py`` on the run directory of one that is
+    training, ``--kills`` times: each must be refused with exit code 73
+    while the first trains on and finishes with logs intact.
+
+``python -m pixel_b2pd.faults disk [-- OVERRIDES...]``
+    a full disk: trains half the budget, resumes under a file-size limit
+    (``RLIMIT_FSIZE``) below the snapshot's size, so that every snapshot
+    write fails as on a full disk, which must keep the snapshot of the first
+    half intact and end with exit code 74; then resumes without the limit to
+    the end. The limit stands in for a full disk where mounting a small
+    tmpfs is impossible (no root).
+
 ``python -m pixel_b2pd.faults memory [--interval 10] [-- OVERRIDES...]``
     runs ``train.py`` once and samples its resident memory (RSS) every
     ``--interval`` seconds; prints the series and its growth once the replay
     is full as JSON.
 
-Without OVERRIDES both use :data:`SMALL_RUN`: a state-based DrQ-v2 on
+Every report counts, for its fault kind, the runs, those that survived (the
+expected exit code, a snapshot that loads) and the data lost (duplicated or
+missing log rows). Without OVERRIDES every mode uses :data:`SMALL_RUN`: a state-based DrQ-v2 on
 cartpole_swingup with small networks and budgets.
 """
 
@@ -21,6 +40,8 @@ from __future__ import annotations
 import argparse
 import json
 import random
+import resource
+import signal
 import subprocess
 import sys
 import time
@@ -109,9 +130,15 @@ def _option(overrides: list[str], key: str, default: str | None = None) -> str:
     return values[-1] if values else default
 
 
-def _start(command: list[str], log: Path) -> subprocess.Popen:
+def _start(command: list[str], log: Path, file_size_limit: int | None = None) -> subprocess.Popen:
+    def limit_file_size() -> None:
+        # Past the limit a write fails with EFBIG (with SIGXFSZ ignored) exactly where a full disk gives ENOSPC.
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (file_size_limit, file_size_limit))
+
     with open(log, "ab") as out:
-        return subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT)
+        return subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT,
+                                preexec_fn=limit_file_size if file_size_limit else None)
 
 
 def _wait_for_mark(process: subprocess.Popen, log: Path, offset: int, timeout: float) -> bool:
@@ -213,6 +240,86 @@ def kill_and_resume(run_dir: Path, overrides: list[str], kills: int, seed: int =
     return report
 
 
+def _snapshot_frame(run_dir: Path) -> int | None:
+    """The frame of the run's snapshot, or None when there is none or it cannot be resumed."""
+    try:
+        payload = snap.load(run_dir / snap.SNAPSHOT_NAME)
+        replay_from_snapshot(run_dir, payload)
+    except snap.SnapshotError:
+        return None
+    return int(payload["counters"]["frame"])
+
+
+def _data_lost(run_dir: Path, overrides: list[str]) -> int:
+    problems = log_problems(run_dir, int(_option(overrides, "num_train_frames")),
+                            int(_option(overrides, "eval_every_frames")))
+    return sum(problems.values())
+
+
+def signal_bursts(run_dir: Path, overrides: list[str], bursts: int, seed: int = 0, timeout: float = 1200.0) -> dict:
+    """Stop a run ``bursts`` times with 2-5 SIGTERMs in a row, resuming it each time, then let it finish."""
+    run_dir, rng = Path(run_dir), random.Random(seed)
+    log = run_dir.parent / f"{run_dir.name}.faults.log"
+    base = [sys.executable, str(TRAIN), f"hydra.run.dir={run_dir}", *overrides]
+    snapshot_every = int(_option(overrides, "snapshot_every_frames"))
+    report: dict = {"fault": "repeated SIGTERM", "runs": bursts, "survived": 0, "exit_codes": []}
+    resume: list[str] = []
+    for _ in range(bursts):
+        offset = log.stat().st_size if log.exists() else 0
+        process = _start(base + resume, log)
+        if _wait_for_mark(process, log, offset, timeout):
+            _wait_for_progress(process, run_dir, _progress(run_dir) + rng.uniform(0.5, 2) * snapshot_every, timeout)
+        for _ in range(rng.randint(2, 5)):
+            if process.poll() is None:
+                process.send_signal(signal.SIGTERM)
+            time.sleep(rng.uniform(0.0, 0.02))
+        code = process.wait(timeout=timeout)
+        report["exit_codes"].append(code)
+        report["survived"] += int(code == 75 and _snapshot_frame(run_dir) is not None)
+        resume = [f"resume={run_dir}"]
+    report["final_exit_code"] = _start(base + resume, log).wait(timeout=timeout)
+    report["data_lost"] = _data_lost(run_dir, overrides)
+    return report
+
+
+def concurrent_starts(run_dir: Path, overrides: list[str], attempts: int, timeout: float = 1200.0) -> dict:
+    """Start a second train.py on a training run's directory ``attempts`` times; each must be refused (73)."""
+    run_dir = Path(run_dir)
+    log = run_dir.parent / f"{run_dir.name}.faults.log"
+    command = [sys.executable, str(TRAIN), f"hydra.run.dir={run_dir}", *overrides]
+    first = _start(command, log)
+    report: dict = {"fault": "a second process on the run directory", "runs": attempts, "survived": 0,
+                    "exit_codes": []}
+    _wait_for_mark(first, log, 0, timeout)
+    for attempt in range(attempts):
+        _wait_for_progress(first, run_dir, (attempt + 1) * int(_option(overrides, "snapshot_every_frames")), timeout)
+        second = subprocess.run(command + ["resume=auto"], capture_output=True, text=True, timeout=timeout)
+        report["exit_codes"].append(second.returncode)
+        report["survived"] += int(second.returncode == 73 and first.poll() is None)
+    report["final_exit_code"] = first.wait(timeout=timeout)
+    report["data_lost"] = _data_lost(run_dir, overrides)
+    return report
+
+
+def full_disk(run_dir: Path, overrides: list[str], timeout: float = 1200.0) -> dict:
+    """Train half the budget, resume it with every snapshot write failing (exit 74, the first half's snapshot
+    kept), then resume it to the end; a report."""
+    run_dir = Path(run_dir)
+    log = run_dir.parent / f"{run_dir.name}.faults.log"
+    budget = int(_option(overrides, "num_train_frames"))
+    base = [sys.executable, str(TRAIN), f"hydra.run.dir={run_dir}", *overrides]
+    half = _start(base + [f"num_train_frames={budget // 2}"], log).wait(timeout=timeout)
+    kept = _snapshot_frame(run_dir)
+    limit = (run_dir / snap.SNAPSHOT_NAME).stat().st_size // 2 if kept is not None else 1 << 16
+    full = _start(base + [f"resume={run_dir}"], log, file_size_limit=limit).wait(timeout=timeout)
+    after = _snapshot_frame(run_dir)
+    final = _start(base + [f"resume={run_dir}"], log).wait(timeout=timeout)
+    return {"fault": "a full disk (file-size limit) while writing snapshots", "runs": 1,
+            "survived": int(half == 0 and full == 74 and after == kept and final == 0),
+            "exit_codes": [half, full, final], "kept_snapshot_frame": kept, "snapshot_frame_after_the_fault": after,
+            "file_size_limit_bytes": limit, "data_lost": _data_lost(run_dir, overrides)}
+
+
 def memory_series(run_dir: Path, overrides: list[str], interval: float = 10.0) -> dict:
     """Run once, sampling RSS every ``interval`` seconds with the frame reached; growth once the replay is full."""
     run_dir = Path(run_dir)
@@ -247,8 +354,8 @@ def rss_growth(samples: list[dict], start_frame: int, end_frame: int) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m pixel_b2pd.faults", description=__doc__.split("\n\n")[0])
-    parser.add_argument("mode", choices=("kill", "memory"))
-    parser.add_argument("--kills", type=int, default=20)
+    parser.add_argument("mode", choices=("kill", "signals", "concurrent", "disk", "memory"))
+    parser.add_argument("--kills", type=int, default=20, help="kill, signals, concurrent: how many faults")
     parser.add_argument("--seed", type=int, default=0, help="seed of the kill moments")
     parser.add_argument("--jitter", type=float, default=0.5,
                         help="kill: up to this many seconds after the random frame each kill waits for")
@@ -262,6 +369,12 @@ def main(argv: list[str] | None = None) -> None:
     run_dir.parent.mkdir(parents=True, exist_ok=True)
     if args.mode == "kill":
         report = kill_and_resume(run_dir, overrides, args.kills, args.seed, args.jitter)
+    elif args.mode == "signals":
+        report = signal_bursts(run_dir, overrides, args.kills, args.seed)
+    elif args.mode == "concurrent":
+        report = concurrent_starts(run_dir, overrides, args.kills)
+    elif args.mode == "disk":
+        report = full_disk(run_dir, overrides)
     else:
         report = memory_series(run_dir, overrides, args.interval)
     print(json.dumps({"mode": args.mode, "run_dir": str(run_dir), "overrides": overrides, **report}))

@@ -24,7 +24,8 @@ from pixel_b2pd.snapshot import make_run_dir
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.config import make_agent, resolve_device, resolve_precision, store_options
 from pixel_b2pd.envs import TimeStep, make_env, rendering
-from pixel_b2pd.errors import LogWriteError, Preempted, SnapshotError, SnapshotWriteError, first_line
+from pixel_b2pd.errors import (INTERRUPTED_EXIT_CODE, LogWriteError, Preempted, RunError, SnapshotError,
+                               SnapshotWriteError, first_line)
 from pixel_b2pd.evaluation import QBias, TrajectoryRecorder
 from pixel_b2pd.guard import NonFiniteGuard, StopSignals, check_env_output
 from pixel_b2pd.launch import configure_torch_threads, job_variant
@@ -471,6 +472,20 @@ class Workspace:
             return
         raise LogWriteError(f"The run finished its budget and its snapshot is written, but {'; '.join(failures)}. "
                             f"Its CSV logs and snapshot in {self.run_dir} are complete.")
+
+
+def run(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) -> int:
+    """Train one run as train.py does; the exit code, after printing why a run stopped (no traceback)."""
+    try:
+        Workspace(cfg, run_dir, overrides).train()
+    except RunError as error:
+        print(f"\n{error}", file=sys.stderr, flush=True)
+        return error.exit_code
+    except KeyboardInterrupt:   # Ctrl-C while the run is being built; once it trains, Ctrl-C stops as SIGTERM does
+        print("\nInterrupted before training started: no snapshot was written, and nothing in the run directory "
+              "was changed that a later start or resume needs.", file=sys.stderr, flush=True)
+        return INTERRUPTED_EXIT_CODE
+    return 0
 
 
 @dataclass

@@ -47,7 +47,7 @@ def test_state_mode_uses_action_repeat_one_and_no_frame_stack():
 def test_unknown_names_fail_at_once_listing_valid_ones(override, group):
     result = subprocess.run([sys.executable, str(REPO / "train.py"), override], cwd=REPO,
                             capture_output=True, text=True, timeout=120)
-    assert result.returncode != 0
+    assert result.returncode == 64
     assert f"Available options in '{group}'" in result.stderr
     expected = {"task": "walker_walk", "agent": "drqv2", "obs": "pixels"}[group]
     assert expected in result.stderr

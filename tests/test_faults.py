@@ -5,7 +5,8 @@ import pytest
 
 from conftest import read_csv
 from pixel_b2pd import snapshot as snap
-from pixel_b2pd.faults import kill_and_resume, log_problems, replay_from_snapshot
+from pixel_b2pd.faults import (concurrent_starts, full_disk, kill_and_resume, log_problems, replay_from_snapshot,
+                               signal_bursts)
 
 pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
 
@@ -36,3 +37,22 @@ def test_a_run_killed_three_times_resumes_each_time_and_logs_every_frame_once(tm
     replay = replay_from_snapshot(run_dir, payload)
     assert replay.total_added == 1500 + 31   # a step per frame, each episode's first observation and the next one's
     assert np.isfinite(replay.fields["reward"][np.arange(300)]).all()
+
+
+def test_bursts_of_sigterm_always_end_with_75_and_a_snapshot_and_lose_nothing(tmp_path):
+    report = signal_bursts(tmp_path / "run", list(RUN), bursts=2, seed=3)
+    assert report["survived"] == 2 and report["exit_codes"] == [75, 75], report
+    assert report["final_exit_code"] == 0 and report["data_lost"] == 0
+
+
+def test_a_second_process_is_refused_while_the_first_trains_on(tmp_path):
+    report = concurrent_starts(tmp_path / "run", list(RUN), attempts=1)
+    assert report["survived"] == 1 and report["exit_codes"] == [73], report
+    assert report["final_exit_code"] == 0 and report["data_lost"] == 0
+
+
+def test_a_full_disk_keeps_the_last_snapshot_exits_74_and_the_run_completes_later(tmp_path):
+    report = full_disk(tmp_path / "run", list(RUN))
+    assert report["exit_codes"] == [0, 74, 0] and report["kept_snapshot_frame"] == 750, report
+    assert report["snapshot_frame_after_the_fault"] == 750 and report["survived"] == 1
+    assert report["data_lost"] == 0

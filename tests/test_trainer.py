@@ -7,7 +7,7 @@ import pytest
 import yaml
 from omegaconf import OmegaConf
 
-from conftest import STATE_TINY, TINY, read_csv, run_train, state_workspace
+from conftest import STATE_TINY, TINY, compose_config, read_csv, run_train, state_workspace
 from pixel_b2pd.config import OPTIONS_NAME
 from pixel_b2pd.errors import LogWriteError, SnapshotError
 
@@ -191,3 +191,83 @@ def test_a_refused_resume_changes_nothing_a_later_resume_does(tmp_path):
     result = run_train(tmp_path, f"resume={tmp_path}", "num_train_frames=150")
     assert "changed options: num_train_frames: 90 -> 150" in result.stdout
     assert OmegaConf.load(tmp_path / "config.yaml").task.name == "cartpole_swingup"
+
+
+def test_run_returns_each_stops_exit_code_and_prints_its_message(tmp_path, monkeypatch, capsys):
+    from pixel_b2pd import trainer
+    from pixel_b2pd.errors import INTERRUPTED_EXIT_CODE
+
+    cfg = compose_config(*STATE_TINY)
+    assert trainer.run(cfg.copy(), tmp_path / "ok") == 0
+    assert trainer.run(compose_config(*STATE_TINY, "batch_size=0"), tmp_path / "bad") == 64
+    assert "batch_size=0 is not valid" in capsys.readouterr().err
+
+    def interrupted(self, cfg, run_dir, overrides=None):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(trainer.Workspace, "__init__", interrupted)
+    assert trainer.run(cfg.copy(), tmp_path / "interrupted") == INTERRUPTED_EXIT_CODE == 130
+    assert "Interrupted before training started" in capsys.readouterr().err
+
+
+def _stop_by_signal(workspace, monkeypatch):
+    import os
+    import signal
+
+    original = workspace.train_env.step
+
+    def step(action):
+        os.kill(os.getpid(), signal.SIGTERM)
+        return original(action)
+
+    workspace.train_env.step = step
+
+
+def _nan_loss(workspace, monkeypatch):
+    original = workspace.agent.update
+    workspace.agent.update = lambda batch, step: {**original(batch, step), "critic_loss": float("nan")}
+
+
+def _csv_fails(workspace, monkeypatch):
+    def disk_full(kind, row):
+        raise LogWriteError("Could not write eval.csv (No space left on device).")
+
+    workspace.logger.log = disk_full
+
+
+@pytest.mark.parametrize("cause, exit_code, expected", [
+    (None, 0, ""),
+    (_nan_loss, 70, "Non-finite value"),
+    (_csv_fails, 74, "eval.csv"),
+    (_stop_by_signal, 75, "Stopped by SIGTERM"),
+])
+def test_each_row_of_the_exit_table_once_training_runs(tmp_path, monkeypatch, capsys, cause, exit_code, expected):
+    from pixel_b2pd import trainer
+
+    built = trainer.Workspace.__init__
+
+    def with_cause(self, *args, **kwargs):
+        built(self, *args, **kwargs)
+        if cause is not None:
+            cause(self, monkeypatch)
+
+    monkeypatch.setattr(trainer.Workspace, "__init__", with_cause)
+    assert trainer.run(compose_config(*STATE_TINY), tmp_path) == exit_code
+    assert expected in capsys.readouterr().err
+
+
+def test_each_row_of_the_exit_table_before_training(tmp_path, monkeypatch):
+    from pixel_b2pd import trainer
+    from pixel_b2pd.lock import RunLock
+
+    run = trainer.run
+    assert run(compose_config(*STATE_TINY, "discount=2"), tmp_path / "bad") == 64
+    assert run(compose_config(*STATE_TINY), tmp_path / "done") == 0
+    assert run(compose_config(*STATE_TINY, "seed=2", f"resume={tmp_path / 'done'}"), tmp_path / "x") == 65
+    holder = RunLock(tmp_path / "done")
+    holder.acquire()
+    assert run(compose_config(*STATE_TINY, f"resume={tmp_path / 'done'}"), tmp_path / "x") == 73
+    holder.release()
+    monkeypatch.setattr(trainer.Workspace, "_set_up", lambda self, overrides: (_ for _ in ()).throw(ValueError("bug")))
+    with pytest.raises(ValueError, match="bug"):   # a bug keeps its traceback (Hydra prints it, exit 1)
+        run(compose_config(*STATE_TINY), tmp_path / "bug")
