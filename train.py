@@ -27,7 +27,9 @@ def main(cfg: DictConfig) -> None:
     global started
     started = True
     hydra_cfg = HydraConfig.get()
-    sys.exit(run(cfg, Path(hydra_cfg.runtime.output_dir), list(hydra_cfg.overrides.task)))
+    code = run(cfg, Path(hydra_cfg.runtime.output_dir), list(hydra_cfg.overrides.task))
+    if code:   # a finished run returns: a sweep's launcher (submitit's) collects the job's result
+        sys.exit(code)
 
 
 if __name__ == "__main__":
@@ -40,8 +42,8 @@ if __name__ == "__main__":
     try:
         main()
     except SystemExit as stop:
-        if stop.code != 1 or started:
-            raise
+        if stop.code != 1 or started or "-m" in sys.argv or "--multirun" in sys.argv:
+            raise   # a sweep's launcher exits 1 when a job failed: that job's log says why
         # Hydra refused the command line (an unknown task, agent or key, a malformed override) after its own
         # message, which for an override of a missing key is only "not in struct": name the keys meant.
         from pixel_b2pd.validation import missing_key_message

@@ -22,7 +22,8 @@ frames, as RAD does.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
+from typing import cast
 
 import kornia.augmentation as K
 import torch
@@ -109,7 +110,8 @@ class RandomCutoutColour(nn.Module):
         box = self.boxes.forward_parameters(images.shape)
         rows = torch.arange(h, device=images.device)[None, :, None]
         cols = torch.arange(w, device=images.device)[None, None, :]
-        ys, xs, heights, widths = (box[key].to(images.device).view(n, 1, 1) for key in ("ys", "xs", "heights", "widths"))
+        ys, xs, heights, widths = (box[key].to(images.device).view(n, 1, 1)
+                                   for key in ("ys", "xs", "heights", "widths"))
         inside = (rows >= ys) & (rows < ys + heights) & (cols >= xs) & (cols < xs + widths)
         colour = torch.randint(0, 256, (n, c, 1, 1), device=images.device).float()
         return torch.where(inside[:, None], colour, images)
@@ -157,7 +159,9 @@ class Augmentation(nn.Module):
 
 def make_augmentation(spec: str | None, obs_type: str, input_size: int | None = None,
                       output_size: int | None = None) -> Augmentation:
-    """The augmentations ``spec`` (e.g. ``"crop"``, ``"crop-flip"``, ``"none"``) from ``input_size`` frames to ``output_size``.
+    """The augmentations ``spec`` (e.g. ``"crop"``, ``"crop-flip"``, ``"none"``).
+
+    They map ``input_size`` frames to ``output_size``.
 
     States are never augmented. Only ``crop`` changes the frame size, so a
     render larger than ``output_size`` needs it.
@@ -180,4 +184,6 @@ def make_augmentation(spec: str | None, obs_type: str, input_size: int | None = 
             f"other. Add it (e.g. augmentation=crop-{'-'.join(names) or 'flip'}) or set "
             f"render_size={output_size}."
         )
-    return Augmentation([AUGMENTATIONS[name](output_size) for name in names], output_size)
+    # No size only from validation's obs=state check of the names, which builds the ops and never runs them.
+    size = cast(int, output_size)
+    return Augmentation([AUGMENTATIONS[name](size) for name in names], output_size)

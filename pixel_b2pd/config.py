@@ -10,7 +10,7 @@ import os
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import hydra
 import torch
@@ -21,6 +21,9 @@ from omegaconf import DictConfig, OmegaConf
 from pixel_b2pd.errors import ConfigError, first_line
 from pixel_b2pd.files import atomic_write
 from pixel_b2pd.launch import override_key, sweep_variant
+
+if TYPE_CHECKING:
+    from pixel_b2pd.agents.base import ActorCriticAgent
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "cfgs"
 # The command line of a run, kept in its directory so that a plain resume=<run dir> repeats it.
@@ -46,8 +49,8 @@ def _lookup(root: DictConfig, path: str) -> Any:
     return OmegaConf.select(root, path, default=None, throw_on_missing=False)
 
 
-def tuned(key: str, *, _root_: DictConfig) -> Any:
-    """The reference's value of a run setting for this task, agent and observation type.
+def tuned_path(key: str, root: DictConfig) -> str | None:
+    """Where ``${tuned:KEY}`` finds its value for this task, agent and observation type; None if nowhere.
 
     First match wins:
       1. ``task.tuned.<obs type>.<agent backbone>.<key>``  (a reference's per-task setting)
@@ -56,8 +59,8 @@ def tuned(key: str, *, _root_: DictConfig) -> Any:
       4. ``agent.run_defaults.<key>``                      (the agent's reference default)
       5. ``task.<key>``                                    (the task's own setting, e.g. its frame budget)
     """
-    obs_type = _lookup(_root_, "obs.type")
-    backbone = _lookup(_root_, "agent.backbone")
+    obs_type = _lookup(root, "obs.type")
+    backbone = _lookup(root, "agent.backbone")
     for path in (
         f"task.tuned.{obs_type}.{backbone}.{key}",
         f"agent.run_defaults_{obs_type}.{key}",
@@ -65,12 +68,19 @@ def tuned(key: str, *, _root_: DictConfig) -> Any:
         f"agent.run_defaults.{key}",
         f"task.{key}",
     ):
-        node = OmegaConf.select(_root_, path, default="__missing__", throw_on_missing=False)
-        if node != "__missing__":
-            return node
-    raise KeyError(
-        f"No default for {key!r}: set {key}=... on the command line or add it to the agent's run_defaults."
-    )
+        if OmegaConf.select(root, path, default="__missing__", throw_on_missing=False) != "__missing__":
+            return path
+    return None
+
+
+def tuned(key: str, *, _root_: DictConfig) -> Any:
+    """The reference's value of a run setting for this task, agent and observation type (:func:`tuned_path`)."""
+    path = tuned_path(key, _root_)
+    if path is None:
+        raise KeyError(
+            f"No default for {key!r}: set {key}=... on the command line or add it to the agent's run_defaults."
+        )
+    return OmegaConf.select(_root_, path)
 
 
 def steps_to_frames(steps: int, *, _root_: DictConfig) -> int:
@@ -188,7 +198,7 @@ def register_dmc_tasks() -> None:
     for name, (domain, _) in sorted(all_tasks().items()):
         if name in with_yaml:
             continue
-        node = {"defaults": [f"/task_base/dmc_{task_difficulty(name)}@_here_", "_self_"], "name": name}
+        node: dict[str, Any] = {"defaults": [f"/task_base/dmc_{task_difficulty(name)}@_here_", "_self_"], "name": name}
         if domain in RAD_ACTION_REPEAT:
             node["tuned"] = {"pixels": {"rad": {"action_repeat": RAD_ACTION_REPEAT[domain]}}}
         store.store(group="task", name=name, node=node)
@@ -234,9 +244,9 @@ def resolve_precision(precision: str, device: torch.device) -> str:
 
 
 def make_agent(cfg: DictConfig, obs_shape: tuple[int, ...], action_shape: tuple[int, ...],
-               device: torch.device):
+               device: torch.device) -> ActorCriticAgent:
     """Build ``cfg.agent`` with ``hydra.utils.instantiate``, as DrQ-v2's train.py does."""
-    agent_cfg = OmegaConf.to_container(cfg.agent, resolve=True)
+    agent_cfg = cast(dict, OmegaConf.to_container(cfg.agent, resolve=True))   # a DictConfig's container: a dict
     for key in AGENT_META_KEYS:
         agent_cfg.pop(key, None)
     return hydra.utils.instantiate(

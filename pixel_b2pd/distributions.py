@@ -10,6 +10,7 @@ Gaussian's space, for B2PD's Gaussian distillation readings.
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import torch
 import torch.nn.functional as F
@@ -17,6 +18,33 @@ from torch import distributions as pyd
 
 # Keeps atanh finite when an action outside the policy's samples (a B2PD anchor) is scored.
 ACTION_EPS = 1e-6
+
+
+class PolicyDistribution(Protocol):
+    """The interface of the distribution an actor's policy returns: :class:`TruncatedNormal`, :class:`SquashedNormal`.
+
+    ``mean``, ``std``, ``loc``, ``scale`` and actions are (B, A); ``log_prob`` and ``entropy`` are (B, 1).
+    """
+
+    @property
+    def mean(self) -> torch.Tensor: ...
+
+    @property
+    def std(self) -> torch.Tensor: ...
+
+    @property
+    def loc(self) -> torch.Tensor: ...
+
+    @property
+    def scale(self) -> torch.Tensor: ...
+
+    def to_gaussian(self, action: torch.Tensor) -> torch.Tensor: ...
+
+    def sample(self, clip: float | None = None) -> torch.Tensor: ...
+
+    def log_prob(self, action: torch.Tensor) -> torch.Tensor: ...
+
+    def entropy(self) -> torch.Tensor: ...
 
 
 class TruncatedNormal(pyd.Normal):
@@ -39,7 +67,8 @@ class TruncatedNormal(pyd.Normal):
         clamped = torch.clamp(x, self.low + self.eps, self.high - self.eps)
         return x - x.detach() + clamped.detach()
 
-    def sample(self, clip: float | None = None, sample_shape: torch.Size = torch.Size()) -> torch.Tensor:
+    def sample(  # type: ignore[override]  # clip first, as DrQ-v2's; torch's takes sample_shape first
+            self, clip: float | None = None, sample_shape: torch.Size = torch.Size()) -> torch.Tensor:
         shape = self._extended_shape(sample_shape)
         noise = torch.randn(shape, dtype=self.loc.dtype, device=self.loc.device) * self.scale
         if clip is not None:
@@ -104,7 +133,10 @@ class SquashedNormal:
         The pre-tanh value of the latest sample is reused when ``action`` is that
         sample; any other action is clipped inside (-1, 1) before ``atanh``.
         """
-        pre_tanh = self._last_pre_tanh if action is self._last_action else self.to_gaussian(action)
+        # Set together with the action it belongs to: None only before the first sample, which ``action`` cannot be.
+        pre_tanh = self._last_pre_tanh if action is self._last_action else None
+        if pre_tanh is None:
+            pre_tanh = self.to_gaussian(action)
         log_prob = self.base.log_prob(pre_tanh) - self._log_det_jacobian(pre_tanh)
         return log_prob.sum(-1, keepdim=True)
 

@@ -20,8 +20,8 @@ so that recording them leaves the training run unchanged.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import torch
@@ -111,7 +111,9 @@ class TrajectoryRecorder:
         self.pending = [c for c in self.pending if c > frame]
         env = self.make_env(self.seed + TRAJECTORY_SEED_OFFSET + checkpoint)
         numpy_state = np.random.get_state()
-        states, episode_index, returns = [], [], []
+        states: list[np.ndarray | None] = []
+        episode_index: list[int] = []
+        returns: list[float] = []
         devices = [agent.device] if agent.device.type == "cuda" else []
         with torch.random.fork_rng(devices=devices):
             for episode in range(self.episodes):

@@ -46,6 +46,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import psutil
@@ -86,7 +87,7 @@ def logged_frames(run_dir: Path) -> dict[str, list[tuple[int, int]]]:
     """(frame, episode_length) of every complete row of train.csv and eval.csv."""
     import csv
 
-    rows = {}
+    rows: dict[str, list[tuple[int, int]]] = {}
     for kind in ("train", "eval"):
         path = run_dir / f"{kind}.csv"
         rows[kind] = []
@@ -125,16 +126,19 @@ def log_problems(run_dir: Path, num_train_frames: int, eval_every: int) -> dict[
 
 def _option(overrides: list[str], key: str, default: str | None = None) -> str:
     values = [o.split("=", 1)[1] for o in overrides if o.split("=", 1)[0] == key]
-    if not values and default is None:
+    if values:
+        return values[-1]
+    if default is None:
         raise ValueError(f"the fault benchmarks need {key}=... among the train.py overrides")
-    return values[-1] if values else default
+    return default
 
 
 def _start(command: list[str], log: Path, file_size_limit: int | None = None) -> subprocess.Popen:
     def limit_file_size() -> None:
         # Past the limit a write fails with EFBIG (with SIGXFSZ ignored) exactly where a full disk gives ENOSPC.
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-        resource.setrlimit(resource.RLIMIT_FSIZE, (file_size_limit, file_size_limit))
+        limit = cast(int, file_size_limit)   # installed only with a limit
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
 
     with open(log, "ab") as out:
         return subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT,
@@ -333,7 +337,8 @@ def memory_series(run_dir: Path, overrides: list[str], interval: float = 10.0) -
             rss = watched.memory_info().rss
         except psutil.NoSuchProcess:
             break
-        samples.append({"seconds": round(time.time() - start, 1), "frame": _progress(run_dir), "rss_mb": round(rss / 2**20, 1)})
+        samples.append({"seconds": round(time.time() - start, 1), "frame": _progress(run_dir),
+                        "rss_mb": round(rss / 2**20, 1)})
         time.sleep(interval)
     capacity_frames = int(_option(overrides, "replay_capacity")) * int(_option(overrides, "action_repeat", "1"))
     return {"exit_code": process.returncode, "replay_full_after_frame": capacity_frames,

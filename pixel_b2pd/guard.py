@@ -22,13 +22,21 @@ from __future__ import annotations
 import math
 import signal
 import threading
-from typing import Callable, Iterable
+from collections.abc import Callable, Iterable
+from types import FrameType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 import torch.nn as nn
 
 from pixel_b2pd.errors import NonFiniteError
+
+if TYPE_CHECKING:
+    from pixel_b2pd.agents.base import ActorCriticAgent
+
+# What signal.signal installs and returns (typeshed's private signal._HANDLER).
+SignalHandler = Callable[[int, FrameType | None], Any] | int | signal.Handlers | None
 
 # Consecutive skipped updates after which on_nonfinite=skip gives up: the cause is not one bad batch.
 MAX_CONSECUTIVE_SKIPS = 100
@@ -74,7 +82,7 @@ class UpdateRollback:
     The copies are allocated once and refreshed with one fused copy per update.
     """
 
-    def __init__(self, agent: nn.Module):
+    def __init__(self, agent: ActorCriticAgent):
         self.agent = agent
         self._copies: list[torch.Tensor] | None = None
         self._had_state: dict[int, set[int]] = {}
@@ -102,13 +110,14 @@ class UpdateRollback:
             had = self._had_state.get(id(optimizer), set())
             for param in [p for p in optimizer.state if id(p) not in had]:
                 del optimizer.state[param]
+        assert self._copies is not None, "restore() follows save()"
         torch._foreach_copy_(self._tensors(), self._copies)
 
 
 class NonFiniteGuard:
     """Applies ``on_nonfinite`` around each update; see the module docstring."""
 
-    def __init__(self, agent: nn.Module, mode: str, snapshot_frame: Callable[[], int | None] = lambda: None):
+    def __init__(self, agent: ActorCriticAgent, mode: str, snapshot_frame: Callable[[], int | None] = lambda: None):
         self.agent = agent
         self.mode = mode
         self.snapshot_frame = snapshot_frame   # the frame of the run's last snapshot, for the messages
@@ -179,9 +188,9 @@ class StopSignals:
         self.signals = tuple(signals)
         self.received: list[int] = []
         self.stopping = False
-        self._previous: dict[int, object] = {}
+        self._previous: dict[int, SignalHandler] = {}
 
-    def __enter__(self) -> "StopSignals":
+    def __enter__(self) -> StopSignals:
         if threading.current_thread() is threading.main_thread():
             for signum in self.signals:
                 self._previous[signum] = signal.signal(signum, self._record)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import cast
 
 import torch
 from hydra.core.hydra_config import HydraConfig
@@ -25,7 +26,7 @@ def launcher_config() -> dict | None:
     """``hydra.launcher`` of the current job, or None outside a Hydra job."""
     if not HydraConfig.initialized():
         return None
-    return OmegaConf.to_container(HydraConfig.get().launcher, resolve=True)
+    return cast(dict, OmegaConf.to_container(HydraConfig.get().launcher, resolve=True))   # a DictConfig's: a dict
 
 
 def override_key(override: str) -> str:

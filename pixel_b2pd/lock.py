@@ -17,6 +17,7 @@ import os
 import socket
 import warnings
 from pathlib import Path
+from typing import TextIO
 
 from pixel_b2pd.errors import ConfigError, RunDirInUse, first_line
 
@@ -28,7 +29,7 @@ class RunLock:
 
     def __init__(self, run_dir: Path):
         self.path = Path(run_dir) / LOCK_NAME
-        self._file = None
+        self._file: TextIO | None = None
 
     @property
     def held(self) -> bool:

@@ -7,8 +7,8 @@ import csv
 import math
 import warnings
 from collections import defaultdict
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 from pixel_b2pd.errors import LogWriteError
 from pixel_b2pd.files import atomic_write

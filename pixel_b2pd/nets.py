@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from typing import cast
 
 import torch
 import torch.nn as nn
@@ -51,7 +52,7 @@ def mlp(input_dim: int, hidden_dim: int, output_dim: int, depth: int = 2) -> nn.
 
 
 class StackedMLP(nn.Module):
-    """``num`` MLPs of :func:`mlp`'s shape that read the same input, evaluated with one batched matmul per layer.
+    r"""``num`` MLPs of :func:`mlp`'s shape that read the same input, evaluated with one batched matmul per layer.
 
     A twin critic's two Q heads as one module: the same parameters as ``num``
     separate :func:`mlp`\ s (member ``i``'s layer ``k`` is ``weights[k][i]``,
@@ -121,15 +122,15 @@ class ConvEncoder(nn.Module):
             raise ValueError(f"Unknown conv_init {init!r}; expected one of: {', '.join(CONV_INITS)}.")
         self.apply(CONV_INITS[init])
         self.memory_format = torch.channels_last if channels_last else torch.contiguous_format
-        self.convnet.to(memory_format=self.memory_format)
+        self.convnet.to(memory_format=self.memory_format)  # type: ignore[call-overload]  # torch's stubs omit it
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        first = self.convnet[0]
+        first = cast(nn.Conv2d, self.convnet[0])
         # The pixels are cast once, to the dtype the convolutions run in (integers up to 255 are exact in
         # bfloat16), and x / 255 - shift is folded into the first convolution: it has no padding, so
         # conv(x / 255 - s; W, b) = conv(x; W / 255, b - s * sum(W)), without two passes over the batch.
         pixels = obs.to(compute_dtype(obs.device), memory_format=self.memory_format)
-        bias = first.bias - self.shift * first.weight.sum(dim=(1, 2, 3))
+        bias = cast(torch.Tensor, first.bias) - self.shift * first.weight.sum(dim=(1, 2, 3))   # built with a bias
         h = F.conv2d(pixels, first.weight / 255.0, bias, stride=first.stride)
         for layer in itertools.islice(self.convnet, 1, None):
             h = layer(h)
@@ -158,14 +159,17 @@ class IdentityEncoder(nn.Module):
 
 
 def make_encoder(obs_type: str, obs_shape: tuple[int, ...], centre: bool = True,
-                 init: str = "orthogonal", channels_last: bool = False) -> nn.Module:
+                 init: str = "orthogonal", channels_last: bool = False) -> ConvEncoder | IdentityEncoder:
     if obs_type == "pixels":
         return ConvEncoder(obs_shape, centre=centre, init=init, channels_last=channels_last)
     return IdentityEncoder(obs_shape)
 
 
 class Trunk(nn.Module):
-    """Linear -> LayerNorm (-> Tanh) projection of the encoder's output, or the identity when ``feature_dim`` is None."""
+    """Linear -> LayerNorm (-> Tanh) projection of the encoder's output.
+
+    The identity when ``feature_dim`` is None.
+    """
 
     def __init__(self, input_dim: int, feature_dim: int | None, tanh: bool = True):
         super().__init__()

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 from pathlib import Path
+from typing import SupportsInt, cast
 
 import numpy as np
 
@@ -53,7 +54,8 @@ class ChunkedArray:
     def __getitem__(self, positions):
         """Items at an int or an integer array of positions (any shape)."""
         if np.isscalar(positions):
-            return self._chunk(int(positions) // self.chunk_size)[int(positions) % self.chunk_size]
+            position = int(cast(SupportsInt, positions))   # an int or a NumPy integer
+            return self._chunk(position // self.chunk_size)[position % self.chunk_size]
         positions = np.asarray(positions)
         flat = positions.ravel()
         chunk_ids, offsets = np.divmod(flat, self.chunk_size)
@@ -143,7 +145,8 @@ class ReplayBuffer:
             self._episode_step += 1
             reward, discount = time_step.reward, time_step.discount
         position = self.total_added % self.capacity
-        frame = time_step.observation[-self.frame_shape[0]:] if self.frame_stack > 1 else time_step.observation
+        observation = cast(np.ndarray, time_step.observation)   # the steps stored are observed ones
+        frame = observation[-self.frame_shape[0]:] if self.frame_stack > 1 else observation
         values = {"frame": frame, "action": action, "reward": reward, "discount": discount,
                   "episode_step": self._episode_step, "last": time_step.last}
         for name, value in values.items():
@@ -228,7 +231,7 @@ class ReplayBuffer:
 
     # ------------------------------------------------------------------ persistence
     def persist(self, directory: Path) -> dict:
-        """Write the entries changed since the last call as one segment file; return what :meth:`restore` needs.
+        r"""Write the entries changed since the last call as one segment file; return what :meth:`restore` needs.
 
         The returned state lists every segment the current contents are made
         of. Nothing is deleted here: the caller :meth:`prune`\ s the directory

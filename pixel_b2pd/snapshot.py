@@ -16,6 +16,7 @@ import os
 import random
 import re
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import torch
@@ -175,7 +176,8 @@ def config_changes(before: dict, after: dict, prefix: str = "") -> list[str]:
 
 
 def rng_state() -> dict:
-    numpy_state = np.random.get_state()
+    # The legacy tuple (the default): NumPy's stubs say a dict.
+    numpy_state = cast(tuple[str, np.ndarray, int, int, float], np.random.get_state())
     state = {
         "python": random.getstate(),
         "numpy": {"keys": torch.from_numpy(numpy_state[1].astype(np.int64)), "pos": int(numpy_state[2]),

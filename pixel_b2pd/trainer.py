@@ -13,19 +13,27 @@ import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import psutil
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from pixel_b2pd import provenance
 from pixel_b2pd import snapshot as snap
-from pixel_b2pd.snapshot import make_run_dir
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.config import make_agent, resolve_device, resolve_precision, store_options
 from pixel_b2pd.envs import TimeStep, make_env, rendering
-from pixel_b2pd.errors import (INTERRUPTED_EXIT_CODE, LogWriteError, Preempted, RunError, SnapshotError,
-                               SnapshotWriteError, first_line)
+from pixel_b2pd.errors import (
+    INTERRUPTED_EXIT_CODE,
+    LogWriteError,
+    Preempted,
+    RunError,
+    SnapshotError,
+    SnapshotWriteError,
+    first_line,
+)
 from pixel_b2pd.evaluation import QBias, TrajectoryRecorder
 from pixel_b2pd.guard import NonFiniteGuard, StopSignals, check_env_output
 from pixel_b2pd.launch import configure_torch_threads, job_variant
@@ -33,6 +41,7 @@ from pixel_b2pd.lock import RunLock
 from pixel_b2pd.logger import Logger, MeanMetrics
 from pixel_b2pd.meta import RunMeta
 from pixel_b2pd.replay import ReplayBuffer
+from pixel_b2pd.snapshot import make_run_dir
 from pixel_b2pd.utils import set_seed_everywhere
 from pixel_b2pd.validation import validate
 from pixel_b2pd.video import VideoRecorder
@@ -53,6 +62,7 @@ class Workspace:
     def __init__(self, cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None):
         """Validate ``cfg`` and take ``run_dir``; ``overrides`` (the command line's) are stored for resumes."""
         validate(cfg)
+        self.sources = provenance.sources(cfg, overrides or [], provenance.choices_of(cfg))
         # Resolved once: an unresolved ${tuned:...} is looked up again on every access (milliseconds each).
         OmegaConf.resolve(cfg)
         self.cfg = cfg
@@ -72,6 +82,8 @@ class Workspace:
         self.job_id = snap.submitit_job_id()
         resume_payload, restart_logs = snap.claim_run_dir(self.run_dir, cfg.resume, self.job_id)
         self.device = resolve_device(cfg.device)
+        if cfg.precision == "auto":
+            self.sources["precision"] = f"{self.sources.get('precision')}: auto, resolved for {self.device.type}"
         cfg.precision = resolve_precision(cfg.precision, self.device)   # config.yaml and meta.json record which
         if self.device.type == "cuda":
             torch.backends.cudnn.benchmark = True   # fixed input shapes: let cuDNN pick its fastest convolutions
@@ -111,7 +123,8 @@ class Workspace:
         resume_frame = self._load_snapshot(resume_payload) if resume_payload else -1 if restart_logs else None
         self.logger = Logger(self.run_dir, self.agent.metric_names, cfg.use_tb, resume_frame=resume_frame,
                              extra_train=("buffer_size",), extra_eval=("eval_time", *QBias.columns))
-        video_dir = Path(cfg.video_dir) / f"{cfg.task.name}_{cfg.agent.name}_{cfg.obs.type}_s{cfg.seed}_{self.started_at}"
+        video_dir = Path(cfg.video_dir) / (f"{cfg.task.name}_{cfg.agent.name}_{cfg.obs.type}_s{cfg.seed}_"
+                                           f"{self.started_at}")
         self.video = VideoRecorder(video_dir if cfg.save_video else None, size=cfg.video_size)
         self._write_options(overrides)
         self.trajectories = TrajectoryRecorder(
@@ -121,9 +134,11 @@ class Workspace:
 
     # ------------------------------------------------------------------ set-up
     def _write_options(self, overrides: list[str] | None) -> None:
-        """config.yaml, and the command line a plain ``resume=<run dir>`` repeats: only once the run is accepted."""
+        """config.yaml (each option with its source), and the command line a plain ``resume=<run dir>`` repeats:
+        only once the run is accepted."""
         try:
-            (self.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(self.cfg, resolve=True))
+            (self.run_dir / "config.yaml").write_text(
+                provenance.annotate_yaml(OmegaConf.to_yaml(self.cfg, resolve=True), self.sources))
             if overrides is not None:
                 store_options(self.run_dir, overrides)
         except OSError as error:
@@ -314,8 +329,8 @@ class Workspace:
         # environment seeded by the episode count, so that it does not replay the run's first episodes.
         self.train_env = self._make_env(int(np.random.SeedSequence([self.cfg.seed, self.global_episode])
                                             .generate_state(1)[0]))
-        changes = [c for c in snap.config_changes(payload["config"], OmegaConf.to_container(self.cfg, resolve=True))
-                   if not c.startswith("resume:")]
+        resolved = cast(dict, OmegaConf.to_container(self.cfg, resolve=True))   # a DictConfig's container: a dict
+        changes = [c for c in snap.config_changes(payload["config"], resolved) if not c.startswith("resume:")]
         print(f"resumed {self.run_dir} at frame {self.global_frame:,} (episode {self.global_episode})"
               + (f" with changed options: {'; '.join(changes)}" if changes else ""))
         return self.global_frame
@@ -394,7 +409,8 @@ class Workspace:
                     clock = time.time()   # evaluation time is not training time
                     self._show_phase("seed" if self.global_step < seed_steps else "train")
 
-                    action = self.agent.act(episode.time_step.observation, self.global_step, eval_mode=False)
+                    observation = cast(np.ndarray, episode.time_step.observation)   # training steps observe
+                    action = self.agent.act(observation, self.global_step, eval_mode=False)
                     if self.global_step >= seed_steps and self.global_step % self.agent.update_every_steps == 0:
                         self._update(train_metrics)
                     time_step = self.train_env.step(action)
@@ -453,7 +469,8 @@ class Workspace:
                  ("the video", self.video.close), ("the logs", self.logger.close),
                  # PyBullet allows a handful of physics servers per process: a sweep or a test session running
                  # many jobs in one process runs out unless each run releases its own.
-                 ("the training environment", self.train_env.close), ("the evaluation environment", self.eval_env.close),
+                 ("the training environment", self.train_env.close),
+                 ("the evaluation environment", self.eval_env.close),
                  ("meta.json", lambda: self.meta.finish(self.global_frame, status)),
                  ("the run directory's lock", self.lock.release)]
         failures = []

@@ -6,7 +6,8 @@ import contextlib
 import os
 import random
 import re
-from typing import Iterator
+from collections.abc import Iterator
+from typing import cast
 
 import numpy as np
 import torch
@@ -51,7 +52,7 @@ class Schedule:
         if any(duration <= 0 for _, _, duration in self._segments):
             raise ValueError(f"Schedule {self.spec!r}: durations must be positive.")
 
-    def __call__(self, step: int) -> float:
+    def __call__(self, step: float) -> float:
         *earlier, last = self._segments
         for init, final, duration in earlier:
             if step <= duration:
@@ -92,14 +93,15 @@ def adam(params, lr: float, betas: tuple[float, float] = (0.9, 0.999), impl: str
     """
     if impl not in ADAM_IMPLS:
         raise ValueError(f"adam_impl must be one of {', '.join(ADAM_IMPLS)}; got {impl!r}.")
-    return torch.optim.Adam(params, lr=lr, betas=tuple(betas), fused=impl == "fused", foreach=impl == "foreach")
+    pair = cast(tuple[float, float], tuple(betas))   # tuple(): Hydra passes a list
+    return torch.optim.Adam(params, lr=lr, betas=pair, fused=impl == "fused", foreach=impl == "foreach")
 
 
 @torch.no_grad()
 def soft_update(net: nn.Module, target: nn.Module, tau: float) -> None:
     """target <- tau * net + (1 - tau) * target, for every parameter."""
-    net_params = list(net.parameters())
-    target_params = list(target.parameters())
+    net_params: list[torch.Tensor] = list(net.parameters())
+    target_params: list[torch.Tensor] = list(target.parameters())
     if net_params:   # parameter-free modules (the identity encoder and trunk of obs=state) have nothing to move
         torch._foreach_lerp_(target_params, net_params, tau)
 

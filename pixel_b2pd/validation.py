@@ -21,8 +21,9 @@ import importlib.util
 import inspect
 import math
 import re
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Iterable, Sequence
+from typing import Any, cast
 
 import torch
 from omegaconf import DictConfig, OmegaConf
@@ -241,7 +242,7 @@ def validate(cfg: DictConfig, overrides: Sequence[str] | None = None) -> None:
     if overrides is None:
         overrides = _hydra_overrides()
     try:
-        values = OmegaConf.to_container(cfg, resolve=True)
+        values = cast(dict, OmegaConf.to_container(cfg, resolve=True))   # a DictConfig's container is a dict
     except Exception as error:  # an interpolation or resolver that fails, e.g. ${tuned:KEY} without a default
         raise ConfigError(f"The configuration cannot be resolved: {error}") from None
     problems = [
@@ -292,7 +293,8 @@ def missing_key_message(overrides: Sequence[str]) -> str | None:
     except OverrideParseException:
         return None
     single = [f"{o.get_key_element()}={next(iter(o.sweep_string_iterator()))}" if o.is_sweep_override()
-              else o.input_line for o in parsed if not o.key_or_group.startswith("hydra")]
+              else cast(str, o.input_line)   # set for every override the parser read
+              for o in parsed if not o.key_or_group.startswith("hydra")]
     with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
         try:
             compose("config", overrides=single)
@@ -341,7 +343,7 @@ def _agent_parameters(target: str) -> set[str] | None:
     for cls in obj.__mro__:
         if "__init__" not in vars(cls):
             continue
-        params = inspect.signature(cls.__init__).parameters.values()
+        params = inspect.signature(vars(cls)["__init__"]).parameters.values()
         accepted |= {p.name for p in params if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)} - {"self"}
         if not any(p.kind is p.VAR_KEYWORD for p in params):
             return accepted
@@ -407,11 +409,12 @@ def _added_key_problems(values: dict, overrides: Sequence[str]) -> list[str]:
         suggestion = _closest(path[-1], siblings)
         prefix = ".".join(path[:-1])
         where = f"{prefix}.{suggestion}" if prefix and suggestion else suggestion
-        text = override.input_line
+        text = cast(str, override.input_line)   # set for every override the parser read
         problems.append(
             f"Unknown option {text}: there is no key {override.key_or_group!r}, so '+' added one that nothing "
             "reads." + (f" Did you mean {where}? Set it without '+': {where}={text.split('=', 1)[1]}."
-                        if suggestion else " The options are in cfgs/config.yaml and the task, agent and obs yaml files.")
+                        if suggestion
+                        else " The options are in cfgs/config.yaml and the task, agent and obs yaml files.")
         )
     return problems
 
@@ -479,7 +482,8 @@ def _cross_option_problems(values: dict) -> list[str]:
         problems.append(
             f"video_size={values['video_size']} cannot be encoded: the mp4 encoder (libx264) needs an even frame "
             f"side, and below {MIN_VIDEO_SIZE} pixels a video shows nothing. Use an even video_size >= "
-            f"{MIN_VIDEO_SIZE} (e.g. video_size={max(MIN_VIDEO_SIZE, values['video_size'] + values['video_size'] % 2)}).")
+            f"{MIN_VIDEO_SIZE} (e.g. "
+            f"video_size={max(MIN_VIDEO_SIZE, values['video_size'] + values['video_size'] % 2)}).")
     if values.get("trajectory_checkpoints") and values.get("obs", {}).get("type") != "state":
         problems.append(
             "trajectory_checkpoints records the states visited, which are the observations only with obs=state: "

@@ -39,7 +39,7 @@ class VideoRecorder:
             self.frames.append(env.render(self.size))
 
     def save(self, name: str) -> None:
-        if not self.enabled or not self.frames:
+        if not self.enabled or not self.frames or self.directory is None:   # enabled only with a directory
             return
         if self._worker is None:
             self._worker = threading.Thread(target=self._encode_forever, daemon=True, name="video-encoder")
@@ -67,7 +67,7 @@ class VideoRecorder:
             except Exception as error:  # a video is not worth losing the run over
                 with contextlib.suppress(OSError):
                     partial.unlink(missing_ok=True)
-                warnings.warn(f"Could not write evaluation video {path}: {error}. Training goes on.")
+                warnings.warn(f"Could not write evaluation video {path}: {error}. Training goes on.", stacklevel=1)
             self.encode_seconds += time.perf_counter() - start
 
     def close(self) -> None:

@@ -6,7 +6,7 @@ import pytest
 import torch
 import torch.nn as nn
 
-from pixel_b2pd.agents.b2pd import B2PD, DISTILLS, divergence, distillation_weight, gaussian_kl, min_q_fp32, sda_tau
+from pixel_b2pd.agents.b2pd import B2PD, DISTILLS, distillation_weight, divergence, gaussian_kl, min_q_fp32, sda_tau
 from pixel_b2pd.distributions import SquashedNormal, TruncatedNormal
 from pixel_b2pd.nets import TwinCritic
 
@@ -278,8 +278,10 @@ def test_mse_readings_pull_the_mean_or_the_sample():
     loc = torch.zeros(2, ACTIONS, requires_grad=True)
     dist = SquashedNormal(loc, torch.full((2, ACTIONS), 0.5))
     sample, anchor = dist.sample(), torch.full((2, ACTIONS), 0.5)
-    assert torch.allclose(divergence("mse", dist, anchor, sample, 0.5), ((dist.mean - anchor) ** 2).sum(-1, keepdim=True))
-    assert torch.allclose(divergence("mse_sample", dist, anchor, sample, 0.5), ((sample - anchor) ** 2).sum(-1, keepdim=True))
+    assert torch.allclose(divergence("mse", dist, anchor, sample, 0.5),
+                          ((dist.mean - anchor) ** 2).sum(-1, keepdim=True))
+    assert torch.allclose(divergence("mse_sample", dist, anchor, sample, 0.5),
+                          ((sample - anchor) ** 2).sum(-1, keepdim=True))
 
 
 @pytest.mark.parametrize("distill", ["nll", "kl_sg", "rkl"])
@@ -290,7 +292,8 @@ def test_saturated_anchors_are_clipped_before_the_inverse_tanh(distill):
     dist = SquashedNormal(loc, torch.full((4, ACTIONS), 0.3))
     sample = dist.sample()
     anchor = torch.tensor([[1.0, -1.0]]).expand(4, -1)
-    loss, metrics = make_b2pd(distill=distill, anchor_eps=1e-3).distillation_loss(features, anchor, dist, sample, critic)
+    loss, metrics = make_b2pd(distill=distill, anchor_eps=1e-3).distillation_loss(features, anchor, dist, sample,
+                                                                                  critic)
     loss.backward()
     assert float(metrics["zeta_mean"]) > 0
     assert torch.isfinite(loss) and torch.isfinite(loc.grad).all()

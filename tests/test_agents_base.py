@@ -63,7 +63,7 @@ def test_adam_implementations_take_the_same_steps(agent):
     models = {impl: build(agent, "state", f"adam_impl={impl}", "precision=fp32") for impl in ("fused", "foreach",
                                                                                                 "for_loop")}
     batch = batch_for("state")
-    for impl, model in models.items():
+    for model in models.values():
         torch.manual_seed(1)
         model.update(batch, step=10_000)
         torch.manual_seed(2)

@@ -1,11 +1,9 @@
 import numpy as np
 import torch
-import torch.nn.functional as F
-
-from pixel_b2pd.agents.base import Batch
-from pixel_b2pd.agents.drqv2 import DrQV2Agent
 
 from conftest import fixed_batch
+from pixel_b2pd.agents.base import Batch
+from pixel_b2pd.agents.drqv2 import DrQV2Agent
 
 
 def make_agent(obs_type="pixels", **overrides) -> DrQV2Agent:

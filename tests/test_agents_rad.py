@@ -3,10 +3,9 @@
 import pytest
 import torch
 
+from conftest import compose_config, fixed_batch
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.agents.rad import RADAgent
-
-from conftest import compose_config, fixed_batch
 
 
 def make_agent(obs_type="pixels", **overrides) -> RADAgent:
@@ -76,7 +75,8 @@ def test_targets_move_every_second_update_encoder_and_trunk_at_encoder_tau_heads
         assert torch.allclose(new, 0.95 * old + 0.05 * online, atol=1e-6)
     for old, online, new in zip(trunk_target, agent.critic.trunk.parameters(), agent.critic_target.trunk.parameters()):
         assert torch.allclose(new, 0.95 * old + 0.05 * online, atol=1e-6)
-    for old, online, new in zip(heads_target, agent.critic.q_heads.parameters(), agent.critic_target.q_heads.parameters()):
+    for old, online, new in zip(heads_target, agent.critic.q_heads.parameters(),
+                                agent.critic_target.q_heads.parameters()):
         assert torch.allclose(new, 0.99 * old + 0.01 * online, atol=1e-6)
 
 

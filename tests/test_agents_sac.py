@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 import torch
 
+from conftest import check_critic_step, fixed_batch
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.agents.sac import SACAgent
-
-from conftest import check_critic_step, fixed_batch
 
 LOG_STD_BOUNDS = (-5.0, 2.0)
 

@@ -1,13 +1,11 @@
 """TD3's target smoothing, target actor, delayed updates and actor loss on a tiny fixed batch, and tiny runs."""
 
 import numpy as np
-import pytest
 import torch
 
+from conftest import check_critic_step, fixed_batch
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.agents.td3 import TD3Agent
-
-from conftest import check_critic_step, fixed_batch
 
 
 def make_agent(obs_type="state", **overrides) -> TD3Agent:

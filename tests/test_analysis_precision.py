@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from conftest import STATE_TINY, state_workspace
+from conftest import state_workspace
 from pixel_b2pd.analysis.__main__ import main
 from pixel_b2pd.analysis.precision import MODES, load_run, measure, sample_states
 

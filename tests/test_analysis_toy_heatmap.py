@@ -90,5 +90,6 @@ def test_endings_table_fraction_of_each_seeds_episodes_at_goal_and_trap(tmp_path
     assert goal.startswith("0.60 ± ") and goal.endswith("(n=2)")   # seeds 0.4 and 0.8
     assert trap.startswith("0.20 ± "), "seeds 0.4 and 0.0"
     assert lines[2].endswith("| missing | missing |")
-    assert main(["toy-heatmap", str(tmp_path), "--checkpoints", "30000", "--endings", "--out", str(tmp_path / "f")]) == 0
+    assert main(["toy-heatmap", str(tmp_path), "--checkpoints", "30000", "--endings",
+                 "--out", str(tmp_path / "f")]) == 0
     assert "| b2pd_sac | 0.60" in capsys.readouterr().out

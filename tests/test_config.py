@@ -103,7 +103,8 @@ def test_a_run_directory_that_cannot_be_written_is_refused_before_hydra_creates_
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("argument", ["resume={tmp}/missing", "resume={tmp}/snapshot.pt", "hydra.run.dir={tmp}/file/run"])
+@pytest.mark.parametrize("argument",
+                         ["resume={tmp}/missing", "resume={tmp}/snapshot.pt", "hydra.run.dir={tmp}/file/run"])
 def test_train_py_refuses_unusable_paths_with_exit_64_and_no_traceback(tmp_path, argument):
     (tmp_path / "snapshot.pt").write_bytes(b"")
     (tmp_path / "file").write_text("")

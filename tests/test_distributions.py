@@ -33,7 +33,8 @@ def test_squashed_normal_log_prob_includes_tanh_jacobian():
     dist = SquashedNormal(loc, scale)
     action = dist.sample()
     pre_tanh = torch.atanh(action)
-    manual = (torch.distributions.Normal(loc, scale).log_prob(pre_tanh) - torch.log(1 - action**2)).sum(-1, keepdim=True)
+    manual = (torch.distributions.Normal(loc, scale).log_prob(pre_tanh)
+              - torch.log(1 - action**2)).sum(-1, keepdim=True)
     assert torch.allclose(dist.log_prob(action), manual, atol=1e-4)
     # The same formula for an action the distribution did not sample (e.g. a B2PD anchor).
     other = torch.full((5, 3), 0.3)

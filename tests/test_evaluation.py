@@ -8,10 +8,10 @@ from conftest import TINY, compose_config, read_csv, run_train
 from pixel_b2pd.analysis.runs import find_runs
 from pixel_b2pd.analysis.toy_heatmap import write_toy_heatmap
 from pixel_b2pd.config import make_agent
-from pixel_b2pd.errors import ConfigError
-from pixel_b2pd.validation import validate
 from pixel_b2pd.envs.base import TimeStep
+from pixel_b2pd.errors import ConfigError
 from pixel_b2pd.evaluation import QBias, TrajectoryRecorder
+from pixel_b2pd.validation import validate
 
 TIMING = {"fps", "total_time", "eval_time"}
 

@@ -5,8 +5,14 @@ import pytest
 
 from conftest import read_csv
 from pixel_b2pd import snapshot as snap
-from pixel_b2pd.faults import (concurrent_starts, full_disk, kill_and_resume, log_problems, replay_from_snapshot,
-                               signal_bursts)
+from pixel_b2pd.faults import (
+    concurrent_starts,
+    full_disk,
+    kill_and_resume,
+    log_problems,
+    replay_from_snapshot,
+    signal_bursts,
+)
 
 pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
 

@@ -16,8 +16,15 @@ from conftest import REPO, STATE_TINY, read_csv, run_train, state_workspace
 from pixel_b2pd import snapshot as snap
 from pixel_b2pd.errors import NonFiniteError, Preempted
 from pixel_b2pd.faults import log_problems
-from pixel_b2pd.guard import (STOP_SIGNALS, NonFiniteGuard, StopSignals, UpdateRollback, check_env_output,
-                              first_nonfinite, nonfinite_parameters)
+from pixel_b2pd.guard import (
+    STOP_SIGNALS,
+    NonFiniteGuard,
+    StopSignals,
+    UpdateRollback,
+    check_env_output,
+    first_nonfinite,
+    nonfinite_parameters,
+)
 
 pytestmark = pytest.mark.slow   # end-to-end: trains through train.py or the Workspace
 

@@ -28,7 +28,8 @@ def test_a_second_holder_is_refused_naming_the_first_until_it_releases(tmp_path)
 
 def test_the_lock_of_a_killed_process_does_not_block(tmp_path):
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, time; from pixel_b2pd.lock import RunLock; lock = RunLock(sys.argv[1]); lock.acquire(); "
+        [sys.executable, "-c", "import sys, time; from pixel_b2pd.lock import RunLock; "
+                               "lock = RunLock(sys.argv[1]); lock.acquire(); "
                                "print('held', flush=True); time.sleep(600)", str(tmp_path)],
         cwd=REPO, stdout=subprocess.PIPE, text=True)
     assert holder.stdout.readline().strip() == "held"

@@ -15,7 +15,8 @@ def test_meta_json_fields_and_a_resume_appending_a_session(tmp_path):
     run_train(tmp_path, *TINY, "obs=state", "task=cartpole_swingup", "seed=4", "num_train_frames=90")
     first = json.loads((tmp_path / "meta.json").read_text())
     assert first["status"] == "finished" and first["frame"] == 90
-    assert (first["task"], first["agent"], first["obs"], first["seed"]) == ("cartpole_swingup", "b2pd_drqv2", "state", 4)
+    assert ((first["task"], first["agent"], first["obs"], first["seed"])
+            == ("cartpole_swingup", "b2pd_drqv2", "state", 4))
     assert first["config"]["seed"] == 4 and first["config"]["batch_size"] == 8, "the resolved config"
     assert "num_train_frames=90" in first["variant"] and not any(v.startswith("seed=") for v in first["variant"])
     assert len(first["git"]["commit"]) == 40 and isinstance(first["git"]["dirty"], bool)

@@ -16,6 +16,7 @@ from conftest import read_csv, state_workspace
 from pixel_b2pd import snapshot as snap
 from pixel_b2pd.errors import ConfigError, SnapshotError, SnapshotWriteError
 
+
 def train(run_dir, *overrides):
     workspace = state_workspace(run_dir, *overrides)
     workspace.train()
@@ -134,22 +135,21 @@ def test_claim_rules_without_a_directory_to_take_over(tmp_path):
 
 @pytest.mark.slow
 def test_a_failed_snapshot_write_warns_and_keeps_the_previous_snapshot(tmp_path, monkeypatch):
-    original, calls = snap.atomic_save, []
+    original, calls, kept = snap.atomic_save, [], []
 
     def disk_full_the_second_time(payload, path):
         calls.append(payload["counters"]["frame"])
         if len(calls) == 2:
+            kept.append(snap.load(tmp_path / snap.SNAPSHOT_NAME)["counters"]["frame"])
             raise OSError(errno.ENOSPC, "No space left on device")
         original(payload, path)
 
     monkeypatch.setattr(snap, "atomic_save", disk_full_the_second_time)
-    with pytest.warns(UserWarning, match="snapshot of frame 90 .*No space left.*snapshot of frame 60 is kept"):
-        train(tmp_path)
-    assert calls == [60, 90]
-    assert snap.load(tmp_path / snap.SNAPSHOT_NAME)["counters"]["frame"] == 60
-    monkeypatch.setattr(snap, "atomic_save", original)
-    assert train(tmp_path, f"resume={tmp_path}").global_frame == 90   # the kept snapshot resumes
-    assert [r["frame"] for r in read_csv(tmp_path / "train.csv")] == ["30", "60", "90"]
+    with pytest.warns(UserWarning, match="snapshot of frame 120 .*No space left.*snapshot of frame 60 is kept"):
+        workspace = train(tmp_path, "num_train_frames=150")   # training goes on to the end
+    assert calls == [60, 120, 150] and kept == [60] and workspace.failed_snapshots == 1
+    assert snap.load(tmp_path / snap.SNAPSHOT_NAME)["counters"]["frame"] == 150
+    assert [r["frame"] for r in read_csv(tmp_path / "train.csv")] == ["30", "60", "90", "120", "150"]
 
 
 @pytest.mark.slow

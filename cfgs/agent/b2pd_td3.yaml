@@ -1,5 +1,5 @@
 # B2PD on TD3: TD3 (cfgs/agent/td3.yaml) plus the B2PD component (cfgs/agent_base/b2pd.yaml).
-# TD3 predicts no std, so its own target policy smoothing stays and SDA adds nothing (SPEC section 4).
+# TD3 predicts no std, so its own target policy smoothing stays and SDA adds nothing (docs/algorithm.md, "SDA").
 defaults:
   - td3
   - /agent_base/b2pd@b2pd

@@ -30,7 +30,8 @@ from typing import NamedTuple
 import torch
 import torch.nn as nn
 
-from pixel_b2pd.nets import Trunk, mlp, weight_init
+from pixel_b2pd.distributions import PolicyDistribution
+from pixel_b2pd.nets import Trunk, TwinCritic, mlp, weight_init
 from pixel_b2pd.utils import Schedule, adam, frozen, full_precision
 
 TARGET_NOISES = ("sda", "gaussian", "linear_decay", "none")
@@ -72,7 +73,8 @@ class Anchors(NamedTuple):
     action: torch.Tensor       # the anchor a~ per state, (B, A)
     candidates: torch.Tensor   # every candidate a_h, (B, K, A)
     scores: torch.Tensor       # the target critic's min-twin value of each candidate, float32, (B, K)
-    mode_score: torch.Tensor   # that value of the prior's action at z = 0, (B,): what sampling H latents is measured against
+    # that value of the prior's action at z = 0, (B,): what sampling H latents is measured against
+    mode_score: torch.Tensor
 
     def metrics(self) -> dict[str, torch.Tensor]:
         """How much the H candidates differ: if they are copies, the argmax over them does nothing."""
@@ -111,7 +113,7 @@ def gaussian_kl(loc_p: torch.Tensor, scale_p: torch.Tensor, loc_q: torch.Tensor,
     return kl.sum(-1, keepdim=True)
 
 
-def divergence(distill: str, dist, anchor: torch.Tensor, policy_sample: torch.Tensor,
+def divergence(distill: str, dist: PolicyDistribution, anchor: torch.Tensor, policy_sample: torch.Tensor,
                anchor_std: float) -> torch.Tensor:
     """D(pi(.|f), a~) per state, (B, 1), for each reading of eq. heu's KL(pi || a~).
 
@@ -139,7 +141,7 @@ def divergence(distill: str, dist, anchor: torch.Tensor, policy_sample: torch.Te
     return gaussian_kl(dist.loc, dist.scale, anchor_loc, target_scale)
 
 
-def min_q_fp32(critic: nn.Module, features: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+def min_q_fp32(critic: TwinCritic, features: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
     """min(Q1, Q2)(f, a) in float32 whatever the autocast, for B2PD's comparisons; ``actions`` is (B, K, A), out (B, K).
 
     The critic's trunk runs once per state and every candidate of the batch
@@ -199,7 +201,8 @@ class B2PD(nn.Module):
         self.num_candidates, self.latent_clip = num_candidates, latent_clip
         self.eta, self.zeta_eps, self.zeta_norm, self.policy_action = eta, zeta_eps, zeta_norm, policy_action
         self.distill, self.anchor_std, self.anchor_eps = distill, anchor_std, anchor_eps
-        self.target_noise, self.target_noise_std, self.target_noise_clip = target_noise, target_noise_std, target_noise_clip
+        self.target_noise, self.target_noise_std = target_noise, target_noise_std
+        self.target_noise_clip = target_noise_clip
         self.noise_decay = Schedule(f"linear({target_noise_std},0.0,{target_noise_decay_steps})")
         self.prior_state_noise, self.prior_action_noise = prior_state_noise, prior_action_noise
         self.updates_encoder = prior_updates_encoder
@@ -225,7 +228,7 @@ class B2PD(nn.Module):
         """
         if self.target_noise == "none" or (self.target_noise == "sda" and policy_std is None):
             return next_action, None
-        if self.target_noise == "sda":
+        if self.target_noise == "sda" and policy_std is not None:   # not None: returned above
             tau = sda_tau(policy_std, self.target_noise_std)
         else:
             std = self.target_noise_std if self.target_noise == "gaussian" else self.noise_decay(step)
@@ -235,7 +238,7 @@ class B2PD(nn.Module):
         return (next_action + noise).clamp(-1.0, 1.0), tau
 
     # ------------------------------------------------------------------ behaviour prior
-    def prior_loss(self, features: torch.Tensor, action: torch.Tensor, critic: nn.Module,
+    def prior_loss(self, features: torch.Tensor, action: torch.Tensor, critic: TwinCritic,
                    critic_embedding: torch.Tensor | None = None) -> tuple[torch.Tensor, dict]:
         """V_G = ||a - q(f, z)||^2 + kl_weight * KL(p(f, a) || N(0, I)) - xi * Q(f, q(f, z))  (eq. CVAE).
 
@@ -267,7 +270,7 @@ class B2PD(nn.Module):
 
     # ------------------------------------------------------------------ anchors
     @torch.no_grad()
-    def select_anchors(self, features: torch.Tensor, critic_target: nn.Module) -> Anchors:
+    def select_anchors(self, features: torch.Tensor, critic_target: TwinCritic) -> Anchors:
         """a~ = argmax_h Q'(f, a_h) over H decoded priors per state  (eq. optimal_a).
 
         Latents z ~ N(0, I), clipped to +-latent_clip when it is set (BCQ's
@@ -303,14 +306,17 @@ class B2PD(nn.Module):
         return latent if self.latent_clip is None else latent.clamp(-self.latent_clip, self.latent_clip)
 
     def decode(self, features: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
-        """The prior's actions at ``features`` for latents (B, K, latent_dim), (B, K, A); its trunk runs once per state."""
+        """The prior's actions at ``features`` for latents (B, K, latent_dim), (B, K, A).
+
+        Its trunk runs once per state.
+        """
         batch, count = latent.shape[:2]
         embedding = self.prior.trunk(features).repeat_interleave(count, dim=0)
         return self.prior.decode(embedding, latent.flatten(0, 1)).view(batch, count, -1)
 
     # ------------------------------------------------------------------ actor distillation
-    def distillation_loss(self, features: torch.Tensor, anchor: torch.Tensor, dist,
-                          policy_sample: torch.Tensor, critic: nn.Module) -> tuple[torch.Tensor, dict]:
+    def distillation_loss(self, features: torch.Tensor, anchor: torch.Tensor, dist: PolicyDistribution,
+                          policy_sample: torch.Tensor, critic: TwinCritic) -> tuple[torch.Tensor, dict]:
         """mean(zeta * D(pi, a~)), the term B2PD adds to the backbone's actor loss  (eqs. heu, overall_actor).
 
         ``policy_sample`` is the action the backbone's actor loss evaluates;

@@ -43,6 +43,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from pixel_b2pd.augment import make_augmentation
+from pixel_b2pd.distributions import PolicyDistribution
 from pixel_b2pd.nets import Actor, TwinCritic, make_encoder
 from pixel_b2pd.utils import PRECISIONS, adam, frozen, soft_update
 
@@ -55,12 +56,16 @@ class Batch(NamedTuple):
     next_obs: torch.Tensor
 
     @classmethod
-    def from_numpy(cls, arrays: dict[str, np.ndarray], device: torch.device) -> "Batch":
+    def from_numpy(cls, arrays: dict[str, np.ndarray], device: torch.device) -> Batch:
         """The arrays on ``device``; to a GPU through pinned memory, without waiting for the copies."""
         if device.type != "cuda":
             return cls(*(torch.as_tensor(arrays[name]) for name in cls._fields))
         return cls(*(torch.from_numpy(arrays[name]).pin_memory().to(device, non_blocking=True)
                      for name in cls._fields))
+
+
+#: An update's metrics before :func:`to_floats`: 0-dim tensors (still on the device) or numbers.
+Metrics = dict[str, torch.Tensor | float]
 
 
 def to_floats(metrics: dict) -> dict[str, float]:
@@ -80,11 +85,11 @@ class NextAction(NamedTuple):
 @dataclass
 class ActorStep:
     loss: torch.Tensor
-    dist: object            # pi(.|s) at the batch's features
+    dist: PolicyDistribution  # pi(.|s) at the batch's features
     action: torch.Tensor    # the action the loss evaluates (reparameterised)
     q: torch.Tensor         # the critic's value of ``action``, (B, 1)
     log_prob: torch.Tensor | None = None   # log pi(action|s), (B, 1), for backbones with an entropy term
-    metrics: dict[str, float] = field(default_factory=dict)
+    metrics: Metrics = field(default_factory=dict)
 
 
 class ActorCriticAgent(nn.Module):
@@ -172,11 +177,11 @@ class ActorCriticAgent(nn.Module):
             self.metric_names = (*self.metric_names, *B2PD.metric_names)
 
     # ------------------------------------------------------------------ what a backbone defines
-    def policy(self, features: torch.Tensor, step: int):
+    def policy(self, features: torch.Tensor, step: int) -> PolicyDistribution:
         """The actor's action distribution at ``features``."""
         raise NotImplementedError
 
-    def explore(self, dist, step: int) -> torch.Tensor:
+    def explore(self, dist: PolicyDistribution, step: int) -> torch.Tensor:
         """The action taken while training (after the uniform-exploration phase)."""
         return dist.sample()
 
@@ -197,7 +202,7 @@ class ActorCriticAgent(nn.Module):
         """Entropy temperature; 0 for backbones without one."""
         return 0.0
 
-    def after_actor_step(self, actor_step: ActorStep) -> dict[str, float]:
+    def after_actor_step(self, actor_step: ActorStep) -> Metrics:
         """Backbone work that follows the actor's step (SAC's temperature update)."""
         return {}
 
@@ -210,7 +215,7 @@ class ActorCriticAgent(nn.Module):
         return features
 
     def optimizers(self) -> dict[str, torch.optim.Optimizer]:
-        optimizers = {"critic": self.critic_opt, "actor": self.actor_opt}
+        optimizers: dict[str, torch.optim.Optimizer] = {"critic": self.critic_opt, "actor": self.actor_opt}
         if self.b2pd is not None:
             optimizers["prior"] = self.b2pd.optimizer
         return optimizers
@@ -305,6 +310,7 @@ class ActorCriticAgent(nn.Module):
     def update_prior(self, features: torch.Tensor, action: torch.Tensor,
                      critic_embedding: torch.Tensor | None = None) -> dict:
         """B2PD's behaviour-prior step on the updated critic, at detached ``features``."""
+        assert self.b2pd is not None, "update_prior is B2PD's step"
         prior_loss, metrics = self.b2pd.prior_loss(features, action, self.critic, critic_embedding)
         self._step([self.b2pd.optimizer], prior_loss)
         return metrics
@@ -320,7 +326,7 @@ class ActorCriticAgent(nn.Module):
             actor_step = self.actor_objective(features, critic_embedding, step)
         loss = actor_step.loss
         metrics = dict(actor_step.metrics)
-        if anchors is not None:
+        if anchors is not None and self.b2pd is not None:   # anchors are only selected with B2PD
             distill_loss, distill_metrics = self.b2pd.distillation_loss(
                 features, anchors.action, actor_step.dist, actor_step.action, self.critic)
             loss = loss + distill_loss                                          # eq. overall_actor

@@ -7,7 +7,7 @@ import math
 import torch
 import torch.nn as nn
 
-from pixel_b2pd.agents.base import ActorCriticAgent, ActorStep, NextAction
+from pixel_b2pd.agents.base import ActorCriticAgent, ActorStep, Metrics, NextAction
 from pixel_b2pd.distributions import SquashedNormal
 from pixel_b2pd.utils import adam
 
@@ -59,11 +59,12 @@ class SACAgent(ActorCriticAgent):
         return ActorStep(loss=loss, dist=dist, action=action, q=q, log_prob=log_prob,
                          metrics={"actor_std": dist.std.detach().mean()})
 
-    def after_actor_step(self, actor_step: ActorStep) -> dict[str, float]:
+    def after_actor_step(self, actor_step: ActorStep) -> Metrics:
         """J(alpha) = E[alpha * (-log pi(a|s) - target_entropy)] (Haarnoja et al. 2018b, eq. 18).
 
         With ``learn_temperature=False`` the loss is only logged and alpha stays ``init_temperature``.
         """
+        assert actor_step.log_prob is not None, "SAC's actor_objective sets it"
         alpha_loss = (self.alpha * (-actor_step.log_prob - self.target_entropy).detach()).mean()
         if self.learn_temperature:
             self._step([self.alpha_opt], alpha_loss)

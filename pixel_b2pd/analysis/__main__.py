@@ -1,4 +1,4 @@
-"""``python -m pixel_b2pd.analysis {table,curves,toy-heatmap,diagnostics,b2pd-diagnostics,runtime,precision} <sweep or run folders>``."""
+"""``python -m pixel_b2pd.analysis {table,curves,toy-heatmap,diagnostics,b2pd-diagnostics,runtime,precision} <sweep or run folders>``."""  # noqa: E501 (the --help text)
 
 from __future__ import annotations
 
@@ -102,8 +102,8 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("paths", nargs="+", type=Path, help="sweep folders, runs/ folders or run directories")
     table.add_argument("--latex", action="store_true", help="LaTeX (booktabs) instead of Markdown")
     table.add_argument("--column", default="episode_reward",
-                       help="the eval.csv column scored (default: the return; e.g. actor_std); several, comma-separated, "
-                            "give one table with a row per configuration and a column per column")
+                       help="the eval.csv column scored (default: the return; e.g. actor_std); several, "
+                            "comma-separated, give one table with a row per configuration and a column per column")
     table.add_argument("--transpose", action="store_true", help="a row per agent or configuration, a column per task")
     table.add_argument("--labels", choices=LABELS, default="variant",
                        help="columns by agent and options (variant) or by the run's parent folder (folder)")

@@ -11,13 +11,13 @@ runs cover.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import pandas as pd
 
-from pixel_b2pd.analysis.plotting import (colours, file_stem, frames_formatter, legend_below, mean_band, plot_band,
-                                          save)
+from pixel_b2pd.analysis.plotting import colours, file_stem, frames_formatter, legend_below, mean_band, plot_band, save
 from pixel_b2pd.analysis.runs import RunSet
 
 REFERENCE_COLUMNS = ("agent", "task", "seed", "frame", "episode_reward")
@@ -41,7 +41,7 @@ def read_reference(path: Path) -> pd.DataFrame:
     return frame
 
 
-def task_figure(runset: RunSet, row: str, window: int = 1, references: list[pd.DataFrame] = ()):
+def task_figure(runset: RunSet, row: str, window: int = 1, references: Sequence[pd.DataFrame] = ()):
     """The learning curves of one table row (task): a band per agent, then the references' bands."""
     palette = colours(runset.labels)
     fig, ax = plt.subplots(figsize=FIGSIZE, constrained_layout=True)
@@ -66,7 +66,8 @@ def task_figure(runset: RunSet, row: str, window: int = 1, references: list[pd.D
     return fig
 
 
-def write_curves(runset: RunSet, out_dir: Path, window: int = 1, references: list[pd.DataFrame] = ()) -> list[Path]:
+def write_curves(runset: RunSet, out_dir: Path, window: int = 1,
+                 references: Sequence[pd.DataFrame] = ()) -> list[Path]:
     """``curves_<task>.png`` and ``.pdf`` in ``out_dir`` for every task."""
     paths = []
     for row in runset.rows:

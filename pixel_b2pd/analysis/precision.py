@@ -1,4 +1,6 @@
-"""How finely a trained critic's values are resolved under bf16 autocast: ``python -m pixel_b2pd.analysis precision RUN``.
+"""How finely a trained critic's values are resolved under bf16 autocast.
+
+Usage: ``python -m pixel_b2pd.analysis precision RUN``.
 
 Loads a run's snapshot and replay, samples states, and compares three ways of
 computing the same values with the same weights and inputs:
@@ -22,15 +24,18 @@ from __future__ import annotations
 
 import contextlib
 from pathlib import Path
+from typing import cast
 
 import torch
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 from pixel_b2pd import snapshot
 from pixel_b2pd.agents.b2pd import distillation_weight, min_q_fp32
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.config import make_agent
 from pixel_b2pd.envs import make_env
+from pixel_b2pd.envs.base import FrameStack
+from pixel_b2pd.nets import TwinCritic
 from pixel_b2pd.replay import ReplayBuffer
 from pixel_b2pd.utils import full_precision
 
@@ -39,13 +44,14 @@ MODES = ("bf16", "bf16 now", "fp32")
 
 def load_run(run_dir: Path):
     """The agent of ``run_dir``'s snapshot (on the CPU) and its replay."""
-    cfg = OmegaConf.load(run_dir / "config.yaml")
+    cfg = cast(DictConfig, OmegaConf.load(run_dir / "config.yaml"))   # a mapping
     env = make_env(cfg.task.suite, cfg.task.name, cfg.obs.type, cfg.seed, cfg.action_repeat, cfg.frame_stack,
                    cfg.render_size, cfg.max_episode_frames)
     agent = make_agent(cfg, env.observation_shape, env.action_shape, torch.device("cpu"))
     payload = snapshot.load(run_dir / "snapshot.pt")
     agent.load_snapshot_state(payload["agent"])
-    frame_shape = env.env.observation_shape if cfg.frame_stack > 1 else env.observation_shape
+    # With frame_stack > 1 the outermost wrapper is the FrameStack, around the env of single frames.
+    frame_shape = cast(FrameStack, env).env.observation_shape if cfg.frame_stack > 1 else env.observation_shape
     replay = ReplayBuffer(capacity=cfg.replay_capacity, frame_shape=frame_shape, frame_dtype=env.observation_dtype,
                           frame_stack=cfg.frame_stack, action_shape=env.action_shape, nstep=cfg.nstep,
                           discount=cfg.discount, seed=cfg.seed)
@@ -55,7 +61,7 @@ def load_run(run_dir: Path):
 
 
 @contextlib.contextmanager
-def _computed(mode: str, *critics: torch.nn.Module):
+def _computed(mode: str, *critics: TwinCritic):
     """A region computing as ``mode`` says; ``bf16`` also rounds the critics' outputs to bf16."""
     previous = [critic.q_heads.float_output for critic in critics]
     for critic in critics:

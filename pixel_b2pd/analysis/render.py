@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Set
 
 from pixel_b2pd.analysis.stats import Estimate
 
@@ -35,7 +36,7 @@ def format_interval(point: float, low: float, high: float, decimals: int = 2) ->
     return f"{point:.{decimals}f} [{low:.{decimals}f}, {high:.{decimals}f}]"
 
 
-def render(header: list[str], body: list[list[str]], latex: bool, bold: set[tuple[int, int]] = frozenset(),
+def render(header: list[str], body: list[list[str]], latex: bool, bold: Set[tuple[int, int]] = frozenset(),
            caption: str | None = None) -> str:
     """A table; ``body`` cells are already in the target format, the header and first column are plain text.
 

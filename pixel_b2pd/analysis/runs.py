@@ -54,10 +54,10 @@ class Run:
 
     @property
     def finished(self) -> bool:
-        return bool(self.meta) and self.meta.get("status") == "finished"
+        return bool(self.meta and self.meta.get("status") == "finished")
 
     def score(self, last: int, column: str = "episode_reward") -> float:
-        """The run's score (SPEC section 7): the mean return of its last ``last`` evaluations.
+        """The run's score (the paper's evaluation protocol): the mean return of its last ``last`` evaluations.
 
         Another eval.csv ``column`` is averaged over the last ``last`` evaluations that logged it (NaN if none).
         """
@@ -191,7 +191,10 @@ def _common_variant(runs: list[Run]) -> tuple[str, ...]:
 
 
 def _label(runs: list[Run], by_folder: bool = False) -> None:
-    """Column labels (agent + distinguishing options, or the parent folder) and row names (task, + obs type when mixed)."""
+    """Column labels (agent + distinguishing options, or the parent folder) and row names.
+
+    Row names are the task, + the obs type when mixed.
+    """
     common = set(_common_variant(runs))
     several_obs = len({run.obs for run in runs}) > 1
     for run in runs:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from scipy import stats as scipy_stats
@@ -74,7 +75,7 @@ def score_range(task: str, suite: str, observed: np.ndarray,
     return low, high, "min-max of these runs"
 
 
-def normalise(scores: np.ndarray, low: float, high: float) -> np.ndarray:
+def normalise(scores: np.ndarray | float, low: float, high: float) -> np.ndarray:
     if high <= low:   # every run scored the same: nothing to scale
         return np.zeros_like(scores, dtype=float)
     return (np.asarray(scores, dtype=float) - low) / (high - low)
@@ -120,5 +121,7 @@ def improvement_probabilities(pairs: dict[tuple[str, str], tuple[np.ndarray, np.
     names = list(pairs)
     keyed = {str(i): pairs[pair] for i, pair in enumerate(names)}
     points, intervals = _interval_estimates(keyed, metrics.probability_of_improvement, reps, seed)
-    return {pair: (float(points[str(i)]), *(float(bound) for bound in np.ravel(intervals[str(i)])))
+    # the point and the interval's two bounds
+    return {pair: cast(tuple[float, float, float],
+                       (float(points[str(i)]), *(float(bound) for bound in np.ravel(intervals[str(i)]))))
             for i, pair in enumerate(names)}

@@ -2,7 +2,7 @@
 
 ``python -m pixel_b2pd.analysis table <sweep_dir> [--latex]``: a row per task,
 a column per agent; each cell is the mean across seeds of the runs' scores
-(a run's score = the mean return of its last 10 evaluations, SPEC section 7)
+(a run's score = the mean return of its last 10 evaluations, the paper's protocol)
 ± the 95% Student-t interval (stats.py), with the seed count; the best mean
 of each row in bold. Below it: IQM, mean and optimality gap of normalised
 scores with stratified-bootstrap 95% intervals, and the probability that
@@ -17,8 +17,15 @@ import numpy as np
 
 from pixel_b2pd.analysis.render import format_estimate, format_interval, note, render
 from pixel_b2pd.analysis.runs import RunSet
-from pixel_b2pd.analysis.stats import (AGGREGATE_NAMES, Estimate, aggregate_metrics, improvement_probabilities,
-                                       mean_ci, normalise, score_range)
+from pixel_b2pd.analysis.stats import (
+    AGGREGATE_NAMES,
+    Estimate,
+    aggregate_metrics,
+    improvement_probabilities,
+    mean_ci,
+    normalise,
+    score_range,
+)
 
 LAST_EVALUATIONS = 10
 

@@ -31,8 +31,8 @@ import platform
 import resource
 import statistics
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import hydra
 import numpy as np
@@ -128,7 +128,7 @@ class TrainingLoop:
         return time.perf_counter() - start
 
 
-def _ms(seconds: list[float]) -> float | None:
+def _ms(seconds: list[float] | None) -> float | None:
     return 1000 * statistics.fmean(seconds) if seconds else None
 
 

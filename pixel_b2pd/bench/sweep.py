@@ -14,19 +14,21 @@ import itertools
 import subprocess
 import sys
 from pathlib import Path
+from typing import cast
 
 from hydra.core.override_parser.overrides_parser import OverridesParser
 
 
 def expand(overrides: list[str], separately: bool = False) -> list[list[str]]:
     """The configurations a list of overrides with comma-separated alternatives describes, in order."""
-    fixed, swept = [], []
+    fixed: list[str] = []
+    swept: list[list[str]] = []
     for override in OverridesParser.create().parse_overrides(overrides):
         if override.is_sweep_override():
             key = override.get_key_element()
             swept.append([f"{key}={value}" for value in override.sweep_string_iterator()])
         else:
-            fixed.append(override.input_line)
+            fixed.append(cast(str, override.input_line))   # set for every override the parser read
     if separately:
         return [[*fixed, choice] for choices in swept for choice in choices] or [fixed]
     return [[*fixed, *combination] for combination in itertools.product(*swept)]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, cast
 
 import numpy as np
 
@@ -116,7 +116,8 @@ class ActionRepeat(Wrapper):
         super().__init__(env)
         self.repeats = repeats
 
-    def step(self, action: np.ndarray) -> TimeStep:
+    def step(self, action: np.ndarray, observe: bool = True) -> TimeStep:
+        """Always returns the observation, whatever ``observe`` (which :class:`Env` allows)."""
         reward, discount = 0.0, 1.0
         for repeat in range(self.repeats):
             time_step = self.env.step(action, observe=repeat == self.repeats - 1)
@@ -146,11 +147,13 @@ class FrameStack(Wrapper):
 
     def reset(self) -> TimeStep:
         time_step = self.env.reset()
+        observation = cast(np.ndarray, time_step.observation)   # reset always observes
         for _ in range(self.num_frames):
-            self._frames.append(time_step.observation)
+            self._frames.append(observation)
         return self._stacked(time_step)
 
-    def step(self, action: np.ndarray) -> TimeStep:
+    def step(self, action: np.ndarray, observe: bool = True) -> TimeStep:
+        """Always returns the (stacked) observation, whatever ``observe`` (which :class:`Env` allows)."""
         time_step = self.env.step(action)
-        self._frames.append(time_step.observation)
+        self._frames.append(cast(np.ndarray, time_step.observation))   # a step with observe=True observes
         return self._stacked(time_step)

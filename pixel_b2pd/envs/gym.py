@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, cast
 
 import gymnasium
 import numpy as np
@@ -21,6 +22,9 @@ from gymnasium import spaces
 
 from pixel_b2pd.envs import rendering, toy
 from pixel_b2pd.envs.base import TimeStep, observation_spec, rescale_action
+
+if TYPE_CHECKING:
+    from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
 
 class GymEnv:
@@ -50,7 +54,7 @@ class GymEnv:
         self._action_high = space.high.astype(np.float32)
         self.action_shape = space.shape
         self.observation_shape, self.observation_dtype = observation_spec(
-            obs_type, render_size, int(np.prod(env.observation_space.shape)))
+            obs_type, render_size, int(np.prod(cast(tuple[int, ...], env.observation_space.shape))))   # a Box's
 
     @classmethod
     def from_task(cls, name: str, obs_type: str, seed: int, render_size: int) -> GymEnv:
@@ -143,6 +147,7 @@ class MujocoGymEnv(GymEnv):
     def __init__(self, env: gymnasium.Env, obs_type: str, seed: int, render_size: int = 84):
         super().__init__(env, obs_type, seed, render_size)
         self._renderers: dict = {}
+        assert env.spec is not None, "gymnasium.make sets it"
         self._camera = self._mjv_camera(self.cameras[env.spec.id])
 
     @classmethod
@@ -165,7 +170,8 @@ class MujocoGymEnv(GymEnv):
     def render(self, size: int) -> np.ndarray:
         import mujoco
 
-        model, data = self._env.unwrapped.model, self._env.unwrapped.data
+        unwrapped = cast("MujocoEnv", self._env.unwrapped)
+        model, data = unwrapped.model, unwrapped.data
         if size not in self._renderers:
             # The offscreen framebuffer must be at least as large as the image.
             model.vis.global_.offwidth = max(model.vis.global_.offwidth, size)
@@ -199,9 +205,9 @@ class PyBulletGymEnv(GymEnv):
     package = "pybullet-envs-gymnasium"
 
     def render(self, size: int) -> np.ndarray:
-        bullet_env = self._env.unwrapped
+        bullet_env: Any = self._env.unwrapped   # pybullet_envs_gymnasium's, untyped
         bullet_env._render_width = bullet_env._render_height = size
-        return self._env.render()
+        return cast(np.ndarray, self._env.render())   # render_mode="rgb_array": a frame
 
 
 class ToyGymEnv(GymEnv):
@@ -211,7 +217,7 @@ class ToyGymEnv(GymEnv):
     tasks = {"toy": toy.ENV_ID}
 
     def render(self, size: int) -> np.ndarray:
-        return self._env.unwrapped.draw(size)
+        return cast(toy.ToyEnv, self._env.unwrapped).draw(size)
 
 
 SUITES: dict[str, type[GymEnv]] = {"mujoco": MujocoGymEnv, "pybullet": PyBulletGymEnv, "toy": ToyGymEnv}

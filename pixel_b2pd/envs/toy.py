@@ -159,4 +159,5 @@ class ToyEnv(gymnasium.Env):
 
 
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(ENV_ID, entry_point=ToyEnv, max_episode_steps=EPISODE_STEPS)
+    # gymnasium's EnvCreator type wants a bare **kwargs constructor
+    gymnasium.register(ENV_ID, entry_point=ToyEnv, max_episode_steps=EPISODE_STEPS)  # type: ignore[arg-type]
