@@ -11,7 +11,7 @@ import datetime
 import sys
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import cast
 
@@ -90,14 +90,10 @@ class Workspace:
         configure_torch_threads(cfg.torch_threads)
         set_seed_everywhere(cfg.seed)
 
-        self.global_step = 0
-        self.global_episode = 0
-        self.total_time = 0.0          # wall-clock seconds of training, summed over resumes
-        self.next_eval_frame = 0
-        self.next_snapshot_frame = cfg.snapshot_every_frames
+        self.counters = Counters(next_snapshot_frame=cfg.snapshot_every_frames,
+                                 started_at=datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
         self.last_snapshot_frame: int | None = None
         self.failed_snapshots, self.snapshot_failure = 0, ""   # this session's failed snapshot writes, the last's cause
-        self.started_at = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
         self.last_eval_return: float | None = None
         self._frames_since_eval, self._time_at_last_eval = 0, 0.0
         self._eval_metrics = MeanMetrics()
@@ -124,7 +120,7 @@ class Workspace:
         self.logger = Logger(self.run_dir, self.agent.metric_names, cfg.use_tb, resume_frame=resume_frame,
                              extra_train=("buffer_size",), extra_eval=("eval_time", *QBias.columns))
         video_dir = Path(cfg.video_dir) / (f"{cfg.task.name}_{cfg.agent.name}_{cfg.obs.type}_s{cfg.seed}_"
-                                           f"{self.started_at}")
+                                           f"{self.counters.started_at}")
         self.video = VideoRecorder(video_dir if cfg.save_video else None, size=cfg.video_size)
         self._write_options(overrides)
         self.trajectories = TrajectoryRecorder(
@@ -169,7 +165,7 @@ class Workspace:
 
     @property
     def global_frame(self) -> int:
-        return self.global_step * self.cfg.action_repeat
+        return self.counters.global_step * self.cfg.action_repeat
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self, signals: StopSignals | None = None) -> bool:
@@ -187,7 +183,7 @@ class Workspace:
                 if signals is not None and signals.pending:
                     self.video.init(self.eval_env, enabled=False)   # drops the interrupted episode's frames
                     return False
-                action = self.agent.act(time_step.observation, self.global_step, eval_mode=True)
+                action = self.agent.act(time_step.observation, self.counters.global_step, eval_mode=True)
                 observation, time_step = time_step.observation, self.eval_env.step(action)
                 check_env_output(time_step.reward, time_step.observation, self.global_frame, self.last_snapshot_frame)
                 if q_bias is not None:
@@ -198,16 +194,16 @@ class Workspace:
             self.video.save(f"{self.global_frame}.mp4")
         episodes = max(cfg.num_eval_episodes, 1)
         row = {
-            "frame": self.global_frame, "step": self.global_step, "episode": self.global_episode,
+            "frame": self.global_frame, "step": self.counters.global_step, "episode": self.counters.global_episode,
             "episode_reward": total_reward / episodes,
             "episode_length": total_steps * cfg.action_repeat / episodes,
-            "fps": self._frames_since_eval / max(self.total_time - self._time_at_last_eval, 1e-9)
+            "fps": self._frames_since_eval / max(self.counters.total_time - self._time_at_last_eval, 1e-9)
             if self._frames_since_eval else None,
-            "total_time": self.total_time, "eval_time": time.time() - start,
+            "total_time": self.counters.total_time, "eval_time": time.time() - start,
             **self._eval_metrics.pop(),
             **(q_bias.result() if q_bias is not None else {}),
         }
-        self._frames_since_eval, self._time_at_last_eval = 0, self.total_time
+        self._frames_since_eval, self._time_at_last_eval = 0, self.counters.total_time
         self._log("eval", row)
         self.last_eval_return = row["episode_reward"]
         self._print("eval", row)
@@ -215,12 +211,12 @@ class Workspace:
 
     def _evaluate_if_due(self, signals: StopSignals | None = None) -> bool:
         """Evaluate (and record trajectories) if the schedules say so; False only if a stop signal interrupted."""
-        if self.global_frame >= self.next_eval_frame:
+        if self.global_frame >= self.counters.next_eval_frame:
             if not self.evaluate(signals):
                 return False
-            self.next_eval_frame += self.cfg.eval_every_frames
+            self.counters.next_eval_frame += self.cfg.eval_every_frames
         if self.trajectories.due(self.global_frame):
-            self.trajectories.record(self.agent, self.global_frame, self.global_step)
+            self.trajectories.record(self.agent, self.global_frame, self.counters.global_step)
         return True
 
     def _print(self, kind: str, row: dict) -> None:
@@ -273,10 +269,7 @@ class Workspace:
             payload = {
                 "format": snap.FORMAT_VERSION,
                 "identity": self._identity(),
-                "counters": {"frame": self.global_frame, "global_step": self.global_step,
-                             "global_episode": self.global_episode, "total_time": self.total_time,
-                             "next_eval_frame": self.next_eval_frame,
-                             "next_snapshot_frame": self.next_snapshot_frame, "started_at": self.started_at},
+                "counters": self.counters.state(self.global_frame),
                 "agent": self.agent.snapshot_state(),
                 "replay": replay_state,
                 "rng": snap.rng_state(),
@@ -308,13 +301,7 @@ class Workspace:
             ) from None
         try:
             self.replay.restore(self.run_dir / "replay", payload["replay"])
-            counters = payload["counters"]
-            self.global_step = int(counters["global_step"])
-            self.global_episode = int(counters["global_episode"])
-            self.total_time = float(counters["total_time"])
-            self.next_eval_frame = int(counters["next_eval_frame"])
-            self.next_snapshot_frame = int(counters["next_snapshot_frame"])
-            self.started_at = str(counters["started_at"])
+            self.counters = Counters.from_state(payload["counters"])
             snap.set_rng_state(payload["rng"])
         except SnapshotError:
             raise
@@ -327,11 +314,11 @@ class Workspace:
         self.last_snapshot_frame = self.global_frame
         # The simulator's own state is not in the snapshot: training restarts with a fresh episode from an
         # environment seeded by the episode count, so that it does not replay the run's first episodes.
-        self.train_env = self._make_env(int(np.random.SeedSequence([self.cfg.seed, self.global_episode])
+        self.train_env = self._make_env(int(np.random.SeedSequence([self.cfg.seed, self.counters.global_episode])
                                             .generate_state(1)[0]))
         resolved = cast(dict, OmegaConf.to_container(self.cfg, resolve=True))   # a DictConfig's container: a dict
         changes = [c for c in snap.config_changes(payload["config"], resolved) if not c.startswith("resume:")]
-        print(f"resumed {self.run_dir} at frame {self.global_frame:,} (episode {self.global_episode})"
+        print(f"resumed {self.run_dir} at frame {self.global_frame:,} (episode {self.counters.global_episode})"
               + (f" with changed options: {'; '.join(changes)}" if changes else ""))
         return self.global_frame
 
@@ -345,19 +332,19 @@ class Workspace:
         """Log the episode; one cut short (by the budget or a stop signal) ends in the replay where it was cut."""
         if not episode.time_step.last:
             self.replay.end_episode()
-        self.global_episode += 1
+        self.counters.global_episode += 1
         repeat = self.cfg.action_repeat
-        row = {"frame": self.global_frame, "step": self.global_step, "episode": self.global_episode,
+        row = {"frame": self.global_frame, "step": self.counters.global_step, "episode": self.counters.global_episode,
                "episode_reward": episode.reward, "episode_length": episode.steps * repeat,
                "fps": episode.steps * repeat / max(time.time() - episode.start, 1e-9),
-               "total_time": self.total_time, "buffer_size": len(self.replay), **train_metrics.pop()}
+               "total_time": self.counters.total_time, "buffer_size": len(self.replay), **train_metrics.pop()}
         self._log("train", row)
         self._print("train", row)
 
     def _update(self, metrics: MeanMetrics) -> None:
         batch = Batch.from_numpy(self.replay.sample(self.cfg.batch_size), self.device)
         self.nonfinite.before_update()
-        update_metrics = self.agent.update(batch, self.global_step)
+        update_metrics = self.agent.update(batch, self.counters.global_step)
         skipped = self.nonfinite.after_update(update_metrics, self.global_frame)
         if skipped is None:
             metrics.add(update_metrics)
@@ -385,7 +372,7 @@ class Workspace:
         repeat = cfg.action_repeat
         seed_steps = cfg.num_seed_frames // repeat
         snapshot_every = cfg.snapshot_every_frames
-        self._time_at_last_eval = self.total_time
+        self._time_at_last_eval = self.counters.total_time
         train_metrics = MeanMetrics()
         if cfg.progress_bar:
             from tqdm import tqdm
@@ -407,25 +394,26 @@ class Workspace:
                     if not self._evaluate_if_due(signals):
                         continue   # interrupted: the signal is handled first, the evaluation redone later
                     clock = time.time()   # evaluation time is not training time
-                    self._show_phase("seed" if self.global_step < seed_steps else "train")
+                    self._show_phase("seed" if self.counters.global_step < seed_steps else "train")
 
                     observation = cast(np.ndarray, episode.time_step.observation)   # training steps observe
-                    action = self.agent.act(observation, self.global_step, eval_mode=False)
-                    if self.global_step >= seed_steps and self.global_step % self.agent.update_every_steps == 0:
+                    step = self.counters.global_step
+                    action = self.agent.act(observation, step, eval_mode=False)
+                    if step >= seed_steps and step % self.agent.update_every_steps == 0:
                         self._update(train_metrics)
                     time_step = self.train_env.step(action)
                     check_env_output(time_step.reward, time_step.observation, self.global_frame + repeat,
                                      self.last_snapshot_frame)
                     self.replay.add(time_step, action)
                     episode.add(time_step)
-                    self.global_step += 1
+                    self.counters.global_step += 1
                     self._frames_since_eval += repeat
                     now = time.time()
-                    self.total_time += now - clock
+                    self.counters.total_time += now - clock
                     clock = now
                     if self._progress is not None:
                         self._progress.update(repeat)
-                        if self.global_step % 50 == 0:
+                        if self.counters.global_step % 50 == 0:
                             postfix = {}
                             if self.last_eval_return is not None:
                                 postfix["eval_return"] = f"{self.last_eval_return:.1f}"
@@ -440,9 +428,10 @@ class Workspace:
                         # Snapshots are taken at episode ends, so that a resumed run starts exactly where an
                         # uninterrupted one would start its next episode, and after this frame's evaluation,
                         # so that the logs hold every row up to the snapshot's frame and none after it.
-                        if self.global_frame >= self.next_snapshot_frame and self._evaluate_if_due(signals):
+                        if self.global_frame >= self.counters.next_snapshot_frame and self._evaluate_if_due(signals):
                             self.save_snapshot()
-                            self.next_snapshot_frame = (self.global_frame // snapshot_every + 1) * snapshot_every
+                            next_frame = (self.global_frame // snapshot_every + 1) * snapshot_every
+                            self.counters.next_snapshot_frame = next_frame
                         clock = time.time()
                         episode = self._start_episode()
 
@@ -503,6 +492,27 @@ def run(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) -> i
               "was changed that a later start or resume needs.", file=sys.stderr, flush=True)
         return INTERRUPTED_EXIT_CODE
     return 0
+
+
+@dataclass
+class Counters:
+    """How far a run has come; a snapshot saves it as one dict (``state``) and a resume restores it."""
+
+    global_step: int = 0
+    global_episode: int = 0
+    total_time: float = 0.0          # wall-clock seconds of training, summed over resumes
+    next_eval_frame: int = 0         # the evaluation and snapshot schedules, as the next frame each is due
+    next_snapshot_frame: int = 0
+    started_at: str = ""             # the first session's start, which names the run's video folder
+
+    def state(self, frame: int) -> dict:
+        return {"frame": frame, **asdict(self)}
+
+    @classmethod
+    def from_state(cls, state: dict) -> Counters:
+        """From a snapshot's counters (a KeyError or ValueError if they are malformed)."""
+        return cls(int(state["global_step"]), int(state["global_episode"]), float(state["total_time"]),
+                   int(state["next_eval_frame"]), int(state["next_snapshot_frame"]), str(state["started_at"]))
 
 
 @dataclass

@@ -115,13 +115,13 @@ class TrainingLoop:
         ws, agent = self.workspace, self.workspace.agent
         start = time.perf_counter()
         for _ in range(steps):
-            step = ws.global_step
+            step = ws.counters.global_step
             action = agent.act(self.time_step.observation, step, eval_mode=False)
             if update and step % agent.update_every_steps == 0:
                 agent.update(Batch.from_numpy(ws.replay.sample(ws.cfg.batch_size), ws.device), step)
             self.time_step = ws.train_env.step(action)
             ws.replay.add(self.time_step, action)
-            ws.global_step += 1
+            ws.counters.global_step += 1
             if self.time_step.last:
                 self.reset()
         synchronise(ws.device)
@@ -151,13 +151,13 @@ def measure(cfg: DictConfig, run_dir: Path) -> dict:
         loop.reset()
 
     # Past the uniform-exploration phase, so that acting runs the policy as in training.
-    workspace.global_step = max(workspace.global_step, agent.num_expl_steps)
+    workspace.counters.global_step = max(workspace.counters.global_step, agent.num_expl_steps)
     sample_seconds, update_seconds = [], []
     for i in range(bench.warmup_updates + bench.updates):
         start = time.perf_counter()
         batch = Batch.from_numpy(replay.sample(cfg.batch_size), device)
         sampled = time.perf_counter()
-        agent.update(batch, workspace.global_step)
+        agent.update(batch, workspace.counters.global_step)
         synchronise(device)
         if i >= bench.warmup_updates:
             sample_seconds.append(sampled - start)
@@ -167,7 +167,7 @@ def measure(cfg: DictConfig, run_dir: Path) -> dict:
     if bench.flop_updates:
         with FlopCounterMode(display=False) as counter:
             for _ in range(bench.flop_updates):
-                agent.update(Batch.from_numpy(replay.sample(cfg.batch_size), device), workspace.global_step)
+                agent.update(Batch.from_numpy(replay.sample(cfg.batch_size), device), workspace.counters.global_step)
         update_gflop = counter.get_total_flops() / bench.flop_updates / 1e9
 
     train_seconds = loop.run(bench.train_steps, update=True)
