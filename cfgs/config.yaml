@@ -53,7 +53,7 @@ trajectory_policy: explore
 video_dir: video      # one folder per run below it
 video_size: 256
 
-# Snapshots and resume (docs/runs.md, "Crashes, preemption and bad input")
+# Snapshots and resume (docs/robustness.md)
 snapshot_every_frames: 10000   # taken at the first episode end past each multiple
 # null: a new run (a submitit job requeued after preemption resumes its own snapshot by itself);
 # auto: continue this run directory's snapshot if it has one, else start it;

@@ -6,7 +6,7 @@ arbitrary objects, so a snapshot from someone else cannot run code; a snapshot
 that cannot be used raises :class:`SnapshotError` and is left as it is.
 
 :func:`claim_run_dir` holds the rules for starting a run in a directory that
-already has a snapshot or logs (docs/runs.md, "Crashes, preemption and bad input").
+already has a snapshot or logs (docs/robustness.md, "Which directory a run takes").
 """
 
 from __future__ import annotations

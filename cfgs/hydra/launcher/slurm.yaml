@@ -12,7 +12,7 @@ qos: null
 timeout_min: 1440        # EDIT: 24 h. DrQ-v2's published curves log 3-4 h per 1M frames on its GPU
                          # (the `hour` column of its curves CSVs); B2PD adds its CVAE, slower GPUs more.
 max_num_timeout: 10      # requeues after reaching timeout_min (submitit's default 0 requeues only on
-                         # preemption); each requeued job resumes its snapshot (docs/runs.md, "Crashes, preemption and bad input")
+                         # preemption); each requeued job resumes its snapshot (docs/robustness.md)
 gpus_per_node: 1         # one run per GPU; 0 for state runs on CPU nodes
 cpus_per_task: 8         # also the job's torch threads (torch_threads=auto) and simulator workers
 mem_gb: 64               # EDIT: a pixel run's replay needs ~21 KB per step: ~21 GB at replay_capacity=1M
