@@ -57,8 +57,9 @@ class RunLock:
             lock_file.close()
             raise RunDirInUse(
                 f"{self.path.parent} is in use by another run ({holder}), so this one did not start and "
-                "changed nothing there. Wait for it to finish or stop it (a lock whose process has died is "
-                "released by itself), or start this run in another directory (hydra.run.dir=...)."
+                "changed nothing the run reads (only Hydra's notes in .hydra/ are rewritten). Wait for it to "
+                "finish or stop it (a lock whose process has died is released by itself), or start this run in "
+                "another directory (hydra.run.dir=...)."
             ) from None
         started = datetime.datetime.now().isoformat(timespec="seconds")
         lock_file.seek(0)
