@@ -16,3 +16,4 @@ for task in hopper inverted_double_pendulum; do
       --column alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_positive_frac,anchor_beats_mode_frac
 done
 analysis curves "$S" --labels folder --out "$here/figures" > /dev/null
+analysis b2pd-diagnostics "$S/hopper" "$S/inverted_double_pendulum" --labels folder --out "$here/figures" > /dev/null
