@@ -8,7 +8,6 @@ from __future__ import annotations
 import importlib.util
 import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
@@ -18,7 +17,7 @@ import yaml
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
-from pixel_b2pd.errors import ConfigError, first_line
+from pixel_b2pd.errors import ConfigError
 from pixel_b2pd.files import atomic_write
 from pixel_b2pd.launch import override_key, sweep_variant
 
@@ -94,6 +93,16 @@ def run_dir(default: str, *, _root_: DictConfig) -> str:
     return str(resume) if resume and resume != "auto" else default
 
 
+# Values of resume= (and of a path option) that name no directory.
+NO_DIRECTORY = (None, "", "auto", "null", "None")
+
+
+def _last_value(arguments: list[str], key: str) -> str | None:
+    """The value of the last ``key=value`` of ``arguments`` (``+key=`` and ``++key=`` included), or None."""
+    values = [arg.split("=", 1)[1] for arg in arguments if override_key(arg) == key and "=" in arg]
+    return values[-1] if values else None
+
+
 def store_options(run_dir: Path, overrides: list[str]) -> None:
     """Record the command line of an accepted run in ``<run dir>/options.yaml``, for :func:`with_resumed_options`."""
     atomic_write(run_dir / OPTIONS_NAME, lambda f: yaml.safe_dump([str(o) for o in overrides], f), mode="w")
@@ -111,10 +120,10 @@ def with_resumed_options(arguments: list[str]) -> list[str]:
     ``.hydra/overrides.yaml``. A ``resume=`` that names no run directory is
     refused here, before Hydra creates anything at that path.
     """
-    resumes = [arg.split("=", 1)[1] for arg in arguments if override_key(arg) == "resume" and "=" in arg]
-    if not resumes or resumes[-1] in ("", "auto", "null", "None"):
+    resume = _last_value(arguments, "resume")
+    if resume in NO_DIRECTORY:
         return list(arguments)
-    run = Path(resumes[-1]).expanduser()
+    run = Path(str(resume)).expanduser()
     _check_resumable(run)
     stored = run / OPTIONS_NAME
     if not stored.is_file():
@@ -138,25 +147,19 @@ def check_run_dir_writable(arguments: list[str]) -> None:
 
     The directory is ``hydra.run.dir=`` when given literally, else the run that ``resume=`` names, else
     the default's top folder under the current directory (``hydra.sweep.dir=`` and ``multirun`` under
-    ``-m``). It is created (as Hydra would) and a file is written and
-    removed in it, because only trying tells a read-only mount or a pseudo file system from a writable place.
+    ``-m``); :func:`pixel_b2pd.snapshot.make_run_dir` creates and checks it, as the trainer does again.
     """
-    def last(key: str) -> str | None:
-        values = [arg.split("=", 1)[1] for arg in arguments if override_key(arg) == key and "=" in arg]
-        return values[-1] if values and "${" not in values[-1] and values[-1] not in ("", "auto", "null") else None
+    from pixel_b2pd.snapshot import make_run_dir
+
+    def literal(key: str) -> str | None:
+        value = _last_value(arguments, key)
+        return None if value in NO_DIRECTORY or "${" in str(value) else value
 
     if "-m" in arguments or "--multirun" in arguments:
-        given, default = last("hydra.sweep.dir"), "multirun"
+        given, default = literal("hydra.sweep.dir"), "multirun"
     else:
-        given, default = last("hydra.run.dir") or last("resume"), "runs"
-    target = Path(given).expanduser() if given else Path.cwd() / default
-    try:
-        target.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=target).close()
-    except OSError as error:
-        raise ConfigError(f"The run directory {target} cannot be created or written ({first_line(error)}). Pick a "
-                          "writable place for it with hydra.run.dir=... (or run from a writable directory); "
-                          "nothing was started.") from None
+        given, default = literal("hydra.run.dir") or literal("resume"), "runs"
+    make_run_dir(Path(given).expanduser() if given else Path.cwd() / default)
 
 
 def _check_resumable(run: Path) -> None:

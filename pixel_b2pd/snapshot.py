@@ -15,6 +15,7 @@ import errno
 import os
 import random
 import re
+import tempfile
 from pathlib import Path
 from typing import cast
 
@@ -89,15 +90,21 @@ def _load_failure(error: Exception) -> str:
 
 
 def make_run_dir(run_dir: Path) -> None:
-    """Create ``run_dir`` (and its parents) or say why it cannot be, as a :class:`ConfigError`."""
+    """Create ``run_dir`` (and its parents) and check that it can be written, or say why not (ConfigError).
+
+    A file is written and removed in it, because only trying tells a read-only mount or a pseudo file
+    system from a writable place.
+    """
     if run_dir.exists() and not run_dir.is_dir():
         raise ConfigError(f"The run directory {run_dir} is a file, not a directory. Pick another run directory "
                           "(hydra.run.dir=...), or resume=<the run's directory> if you meant to continue a run.")
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=run_dir).close()
     except OSError as error:
-        raise ConfigError(f"Cannot create the run directory {run_dir} ({first_line(error)}). Pick a writable "
-                          "place for it (hydra.run.dir=...); nothing was started.") from None
+        raise ConfigError(f"The run directory {run_dir} cannot be created or written ({first_line(error)}). Pick a "
+                          "writable place for it with hydra.run.dir=... (or run from a writable directory); "
+                          "nothing was started.") from None
 
 
 def submitit_job_id() -> str | None:
