@@ -133,6 +133,12 @@ def _option(overrides: list[str], key: str, default: str | None = None) -> str:
     return default
 
 
+def _train_py(run_dir: Path, overrides: list[str], kind: str = "faults") -> tuple[Path, list[str]]:
+    """The log beside ``run_dir`` (``<run>.<kind>.log``) and the train.py command line that runs it."""
+    return (run_dir.parent / f"{run_dir.name}.{kind}.log",
+            [sys.executable, str(TRAIN), f"hydra.run.dir={run_dir}", *overrides])
+
+
 def _start(command: list[str], log: Path, file_size_limit: int | None = None) -> subprocess.Popen:
     def limit_file_size() -> None:
         # Past the limit a write fails with EFBIG (with SIGXFSZ ignored) exactly where a full disk gives ENOSPC.
@@ -174,9 +180,8 @@ def kill_and_resume(run_dir: Path, overrides: list[str], kills: int, seed: int =
     """
     run_dir = Path(run_dir)
     rng = random.Random(seed)
-    log = run_dir.parent / f"{run_dir.name}.faults.log"
+    log, base = _train_py(run_dir, overrides)
     log.unlink(missing_ok=True)
-    base = [sys.executable, str(TRAIN), f"hydra.run.dir={run_dir}", *overrides]
     num_train_frames = int(_option(overrides, "num_train_frames"))
     snapshot_every = int(_option(overrides, "snapshot_every_frames"))
     report: dict = {"kills": kills, "kills_survived": 0, "frames_lost": [], "resume_frames": [],
@@ -263,8 +268,7 @@ def _data_lost(run_dir: Path, overrides: list[str]) -> int:
 def signal_bursts(run_dir: Path, overrides: list[str], bursts: int, seed: int = 0, timeout: float = 1200.0) -> dict:
     """Stop a run ``bursts`` times with 2-5 SIGTERMs in a row, resuming it each time, then let it finish."""
     run_dir, rng = Path(run_dir), random.Random(seed)
-    log = run_dir.parent / f"{run_dir.name}.faults.log"
-    base = [sys.executable, str(TRAIN), f"hydra.run.dir={run_dir}", *overrides]
+    log, base = _train_py(run_dir, overrides)
     snapshot_every = int(_option(overrides, "snapshot_every_frames"))
     report: dict = {"fault": "repeated SIGTERM", "runs": bursts, "survived": 0, "exit_codes": []}
     resume: list[str] = []
@@ -289,8 +293,7 @@ def signal_bursts(run_dir: Path, overrides: list[str], bursts: int, seed: int = 
 def concurrent_starts(run_dir: Path, overrides: list[str], attempts: int, timeout: float = 1200.0) -> dict:
     """Start a second train.py on a training run's directory ``attempts`` times; each must be refused (73)."""
     run_dir = Path(run_dir)
-    log = run_dir.parent / f"{run_dir.name}.faults.log"
-    command = [sys.executable, str(TRAIN), f"hydra.run.dir={run_dir}", *overrides]
+    log, command = _train_py(run_dir, overrides)
     first = _start(command, log)
     report: dict = {"fault": "a second process on the run directory", "runs": attempts, "survived": 0,
                     "exit_codes": []}
@@ -309,9 +312,8 @@ def full_disk(run_dir: Path, overrides: list[str], timeout: float = 1200.0) -> d
     """Train half the budget, resume it with every snapshot write failing (exit 74, the first half's snapshot
     kept), then resume it to the end; a report."""
     run_dir = Path(run_dir)
-    log = run_dir.parent / f"{run_dir.name}.faults.log"
+    log, base = _train_py(run_dir, overrides)
     budget = int(_option(overrides, "num_train_frames"))
-    base = [sys.executable, str(TRAIN), f"hydra.run.dir={run_dir}", *overrides]
     half = _start(base + [f"num_train_frames={budget // 2}"], log).wait(timeout=timeout)
     kept = _snapshot_frame(run_dir)
     limit = (run_dir / snap.SNAPSHOT_NAME).stat().st_size // 2 if kept is not None else 1 << 16
@@ -327,8 +329,8 @@ def full_disk(run_dir: Path, overrides: list[str], timeout: float = 1200.0) -> d
 def memory_series(run_dir: Path, overrides: list[str], interval: float = 10.0) -> dict:
     """Run once, sampling RSS every ``interval`` seconds with the frame reached; growth once the replay is full."""
     run_dir = Path(run_dir)
-    log = run_dir.parent / f"{run_dir.name}.memory.log"
-    process = _start([sys.executable, str(TRAIN), f"hydra.run.dir={run_dir}", *overrides], log)
+    log, command = _train_py(run_dir, overrides, "memory")
+    process = _start(command, log)
     watched = psutil.Process(process.pid)
     samples = []
     start = time.time()
