@@ -43,7 +43,7 @@ def _defaults_entries(defaults: list) -> Iterator[tuple[str, str | None]]:
                     yield f"{group_path}/{choice}", package or None
 
 
-def _files(group: str, name: str, package: str, choices: dict[str, str]) -> Iterator[tuple[str, str, dict]]:
+def _files(group: str, name: str, package: str) -> Iterator[tuple[str, str, dict]]:
     """(file label, package, its keys) in composition order for ``cfgs/<group>/<name>.yaml`` mounted at package."""
     path = CONFIG_DIR / group / f"{name}.yaml"
     if path.exists():
@@ -70,7 +70,7 @@ def _files(group: str, name: str, package: str, choices: dict[str, str]) -> Iter
             mount = package
         else:
             mount = f"{package}.{entry_package}" if package else entry_package
-        yield from _files(entry_group, entry_name, mount, choices)
+        yield from _files(entry_group, entry_name, mount)
 
 
 def _leaves(values: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
@@ -88,7 +88,7 @@ def _file_of_every_key(choices: dict[str, str]) -> dict[str, str]:
         if group_path == "_self_":
             continue
         group = group_path.split("/")[0]
-        for label, package, node in _files(group, choices.get(group, group_path.split("/", 1)[-1]), group, choices):
+        for label, package, node in _files(group, choices.get(group, group_path.split("/", 1)[-1]), group):
             source.update({f"{package}.{key}" if package else key: label for key, _ in _leaves(node)})
     primary.pop("hydra", None)
     source.update({key: "cfgs/config.yaml" for key, _ in _leaves(primary)})
