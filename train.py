@@ -44,11 +44,11 @@ if __name__ == "__main__":
     except SystemExit as stop:
         if stop.code != 1 or started or "-m" in sys.argv or "--multirun" in sys.argv:
             raise   # a sweep's launcher exits 1 when a job failed: that job's log says why
-        # Hydra refused the command line (an unknown task, agent or key, a malformed override) after its own
-        # message, which for an override of a missing key is only "not in struct": name the keys meant.
-        from pixel_b2pd.validation import missing_key_message
+        # Hydra refused the command line (an unknown task, agent or key, a malformed override, a value of the
+        # wrong type) after its own message, which names neither the key meant nor the option's range.
+        from pixel_b2pd.validation import override_message
 
-        problem = missing_key_message([arg for arg in sys.argv[1:] if "=" in arg and not arg.startswith("-")])
+        problem = override_message([arg for arg in sys.argv[1:] if "=" in arg and not arg.startswith("-")])
         if problem:
             print(problem, file=sys.stderr)
         sys.exit(ConfigError.exit_code)

@@ -17,6 +17,7 @@ import yaml
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
+from pixel_b2pd import options
 from pixel_b2pd.errors import ConfigError
 from pixel_b2pd.files import atomic_write
 from pixel_b2pd.launch import override_key, sweep_variant
@@ -39,9 +40,6 @@ HARD_TASKS = {"humanoid_stand", "humanoid_walk", "humanoid_run"}
 # RAD's action repeat by domain (Laskin et al. 2020, appendix table of DMC settings: 8 cartpole, 2 finger
 # and walker, 4 otherwise, which is rad.yaml's default), for DMC tasks without a yaml of their own.
 RAD_ACTION_REPEAT = {"cartpole": 8, "finger": 2, "walker": 2}
-
-# Keys of an agent's yaml that describe it rather than being constructor arguments.
-AGENT_META_KEYS = ("name", "backbone", "run_defaults", "run_defaults_pixels", "run_defaults_state")
 
 
 def _lookup(root: DictConfig, path: str) -> Any:
@@ -219,6 +217,7 @@ def install() -> None:
     OmegaConf.register_new_resolver("run_dir", run_dir)
     OmegaConf.register_new_resolver("sweep_variant", sweep_variant)
     OmegaConf.register_new_resolver("steps_to_frames", steps_to_frames)
+    options.register()
     register_dmc_tasks()
     _installed = True
 
@@ -250,7 +249,7 @@ def make_agent(cfg: DictConfig, obs_shape: tuple[int, ...], action_shape: tuple[
                device: torch.device) -> ActorCriticAgent:
     """Build ``cfg.agent`` with ``hydra.utils.instantiate``, as DrQ-v2's train.py does."""
     agent_cfg = cast(dict, OmegaConf.to_container(cfg.agent, resolve=True))   # a DictConfig's container: a dict
-    for key in AGENT_META_KEYS:
+    for key in options.AGENT_META_KEYS:
         agent_cfg.pop(key, None)
     return hydra.utils.instantiate(
         agent_cfg, obs_shape=tuple(obs_shape), action_shape=tuple(action_shape),

@@ -36,6 +36,9 @@ STATE_TINY = (
     "snapshot_every_frames=60", "replay_capacity=100", "use_tb=false", "progress_bar=false",
 )
 
+# What make_agent passes an agent besides its options (direct constructions in tests/test_agents_*.py).
+AGENT_RUNTIME = dict(device="cpu", image_size=None, precision="fp32", channels_last=False, adam_impl="fused")
+
 install()
 
 # The tests' networks and batches are tiny: one intra-op thread each, for this process and the train.py

@@ -9,14 +9,15 @@ import torch.nn as nn
 from pixel_b2pd.agents.b2pd import B2PD, DISTILLS, distillation_weight, divergence, gaussian_kl, min_q_fp32, sda_tau
 from pixel_b2pd.distributions import SquashedNormal, TruncatedNormal
 from pixel_b2pd.nets import TwinCritic
+from pixel_b2pd.options import B2PDOptions, defaults
 
 REPR, ACTIONS = 5, 2
 
 
 def make_b2pd(**overrides) -> B2PD:
     torch.manual_seed(0)
-    kwargs = dict(repr_dim=REPR, action_dim=ACTIONS, device=torch.device("cpu"), feature_dim=None, hidden_dim=16,
-                  lr=1e-3, distill="mse", seed=3)
+    kwargs = defaults(B2PDOptions, repr_dim=REPR, action_dim=ACTIONS, device=torch.device("cpu"), feature_dim=None,
+                      hidden_dim=16, lr=1e-3, distill="mse", seed=3, adam_impl="fused")
     kwargs.update(overrides)
     return B2PD(**kwargs)
 

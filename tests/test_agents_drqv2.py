@@ -1,14 +1,15 @@
 import numpy as np
 import torch
 
-from conftest import fixed_batch
+from conftest import AGENT_RUNTIME, fixed_batch
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.agents.drqv2 import DrQV2Agent
+from pixel_b2pd.options import DrQV2Options, defaults
 
 
 def make_agent(obs_type="pixels", **overrides) -> DrQV2Agent:
     obs_shape = (9, 32, 32) if obs_type == "pixels" else (7,)
-    kwargs = dict(obs_shape=obs_shape, action_shape=(2,), obs_type=obs_type, device="cpu", lr=1e-3,
+    kwargs = defaults(DrQV2Options, **AGENT_RUNTIME, obs_shape=obs_shape, action_shape=(2,), obs_type=obs_type, lr=1e-3,
                   feature_dim=8, hidden_dim=16, critic_target_tau=0.01, update_every_steps=2,
                   num_expl_steps=10, augmentation="shift", stddev_schedule="linear(1.0,0.1,100)",
                   stddev_clip=0.3)

@@ -3,17 +3,18 @@
 import pytest
 import torch
 
-from conftest import compose_config, fixed_batch
+from conftest import AGENT_RUNTIME, compose_config, fixed_batch
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.agents.rad import RADAgent
+from pixel_b2pd.options import RADOptions, defaults
 
 
 def make_agent(obs_type="pixels", **overrides) -> RADAgent:
     obs_shape = (9, 40, 40) if obs_type == "pixels" else (7,)
-    kwargs = dict(obs_shape=obs_shape, action_shape=(2,), obs_type=obs_type, device="cpu", lr=1e-3,
-                  feature_dim=8 if obs_type == "pixels" else None, hidden_dim=16, critic_target_tau=0.01,
-                  encoder_target_tau=0.05, actor_update_every=2, target_update_every=2, num_expl_steps=10,
-                  augmentation="crop", image_size=32, trunk_tanh=False, encoder_centre=False,
+    kwargs = defaults(RADOptions, **{**AGENT_RUNTIME, "image_size": 32}, obs_shape=obs_shape, action_shape=(2,),
+                  obs_type=obs_type, lr=1e-3, feature_dim=8 if obs_type == "pixels" else None, hidden_dim=16,
+                  critic_target_tau=0.01, encoder_target_tau=0.05, actor_update_every=2, target_update_every=2,
+                  num_expl_steps=10, augmentation="crop", trunk_tanh=False, encoder_centre=False,
                   conv_init="delta_orthogonal", init_temperature=0.1, alpha_lr=1e-4, alpha_betas=(0.5, 0.999),
                   log_std_bounds=(-10, 2))
     kwargs.update(overrides)

@@ -6,16 +6,17 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import check_critic_step, fixed_batch
+from conftest import AGENT_RUNTIME, check_critic_step, fixed_batch
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.agents.sac import SACAgent
+from pixel_b2pd.options import SACOptions, defaults
 
 LOG_STD_BOUNDS = (-5.0, 2.0)
 
 
 def make_agent(obs_type="state", **overrides) -> SACAgent:
     obs_shape = (9, 32, 32) if obs_type == "pixels" else (7,)
-    kwargs = dict(obs_shape=obs_shape, action_shape=(2,), obs_type=obs_type, device="cpu", lr=1e-3,
+    kwargs = defaults(SACOptions, **AGENT_RUNTIME, obs_shape=obs_shape, action_shape=(2,), obs_type=obs_type, lr=1e-3,
                   feature_dim=8 if obs_type == "pixels" else None, hidden_dim=16, critic_target_tau=0.005,
                   num_expl_steps=10, augmentation="shift", init_temperature=0.5, alpha_lr=1e-2,
                   log_std_bounds=LOG_STD_BOUNDS)

@@ -3,14 +3,15 @@
 import numpy as np
 import torch
 
-from conftest import check_critic_step, fixed_batch
+from conftest import AGENT_RUNTIME, check_critic_step, fixed_batch
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.agents.td3 import TD3Agent
+from pixel_b2pd.options import TD3Options, defaults
 
 
 def make_agent(obs_type="state", **overrides) -> TD3Agent:
     obs_shape = (9, 32, 32) if obs_type == "pixels" else (7,)
-    kwargs = dict(obs_shape=obs_shape, action_shape=(2,), obs_type=obs_type, device="cpu", lr=1e-3,
+    kwargs = defaults(TD3Options, **AGENT_RUNTIME, obs_shape=obs_shape, action_shape=(2,), obs_type=obs_type, lr=1e-3,
                   feature_dim=8 if obs_type == "pixels" else None, hidden_dim=16, critic_target_tau=0.005,
                   actor_update_every=2, target_update_every=2, num_expl_steps=10, augmentation="shift",
                   expl_noise=0.1, policy_noise=0.2, noise_clip=0.5)

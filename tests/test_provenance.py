@@ -18,12 +18,13 @@ def test_each_option_names_the_file_or_level_it_comes_from():
     table = lines("task=hopper", "obs=state", "agent=b2pd_sac", "seed=3", "agent.lr=1e-3")
     assert table["seed"] == table["agent.lr"] == COMMAND_LINE
     assert table["agent.b2pd.distill"] == "cfgs/agent/b2pd_sac.yaml"        # the B2PD agent's own setting
-    assert table["agent.b2pd.kl_weight"] == "cfgs/agent_base/b2pd.yaml"     # the shared component's
+    assert table["agent.b2pd.kl_weight"] == "pixel_b2pd/options.py (B2PDOptions)"   # the component's declaration
     assert table["agent.hidden_dim"] == "cfgs/agent/sac.yaml"              # inherited from the backbone
     assert table["batch_size"] == "tuned: agent.run_defaults.batch_size (cfgs/agent/sac.yaml)"
     assert table["num_train_frames"] == "tuned: task.num_train_frames (cfgs/task_base/mujoco.yaml)"
     assert table["action_repeat"] == "tuned: obs.run_defaults.action_repeat (cfgs/obs/state.yaml)"
-    assert table["eval_every_frames"] == "cfgs/config.yaml"
+    assert table["eval_every_frames"] == "pixel_b2pd/options.py (RunOptions)"
+    assert table["agent.trunk_tanh"] == "pixel_b2pd/options.py (SACOptions)"    # the skeleton's default
 
 
 def test_a_references_per_task_setting_and_a_generated_task_are_named():

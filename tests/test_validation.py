@@ -4,20 +4,30 @@ import sys
 
 import pytest
 import torch
-from omegaconf import open_dict
+from hydra.errors import ConfigCompositionException
+from omegaconf import OmegaConf, open_dict
 
-from conftest import compose_config, run_train
-from pixel_b2pd import trainer
+from conftest import REPO, compose_config, run_train
+from pixel_b2pd import trainer, validation
 from pixel_b2pd.errors import ConfigError
-from pixel_b2pd.validation import missing_key_message, validate
+from pixel_b2pd.options import declared
+from pixel_b2pd.validation import override_message, validate
 
 STATE = ("task=cartpole_swingup", "obs=state")
+AGENTS = sorted(p.stem for p in (REPO / "cfgs" / "agent").glob("*.yaml"))
 
 
 def problems(*overrides: str, base=STATE) -> str:
+    """The message for ``overrides``: :func:`override_message` where Hydra refuses them, else :func:`validate`'s."""
     overrides = (*base, *overrides)
+    try:
+        cfg = compose_config(*overrides)
+    except ConfigCompositionException:
+        message = override_message(list(overrides))
+        assert message is not None, "Hydra refused the overrides, and no message names the option"
+        return message
     with pytest.raises(ConfigError) as error:
-        validate(compose_config(*overrides), overrides=list(overrides))
+        validate(cfg, overrides=list(overrides))
     return str(error.value)
 
 
@@ -35,7 +45,7 @@ def problems(*overrides: str, base=STATE) -> str:
     (["snapshot_every_frames=0"], ["snapshot_every_frames=0", ">= 1"]),
     (["save_video=maybe"], ["save_video='maybe'", "true or false"]),
     (["on_nonfinite=ignore"], ["on_nonfinite='ignore'", "one of stop, skip"]),
-    (["agent.lr=0"], ["agent.lr=0 is not valid", "a number > 0"]),
+    (["agent.lr=0"], ["agent.lr=0.0 is not valid", "a number > 0"]),
     (["agent.critic_target_tau=1.5"], ["agent.critic_target_tau=1.5", "<= 1"]),
     (["agent.update_every_steps=0"], ["agent.update_every_steps=0", ">= 1"]),
     (["agent.stddev_schedule='linear(1.0,0.1)'"], ["agent.stddev_schedule='linear(1.0,0.1)'",
@@ -45,14 +55,14 @@ def problems(*overrides: str, base=STATE) -> str:
     (["num_seed_frames=0"], ["num_seed_frames=0 is less than one agent step", "num_seed_frames >= 1"]),
     (["max_episode_frames=1", "action_repeat=2"], ["max_episode_frames=1 is shorter than one agent step"]),
     (["+batchsize=8"], ["Unknown option +batchsize=8", "Did you mean batch_size?", "batch_size=8"]),
-    (["+agent.lrr=0.001"], ["agent.lrr is not an option of agent 'b2pd_drqv2'", "Did you mean agent.lr?"]),
+    (["+agent.lrr=0.001"], ["Unknown option +agent.lrr=0.001: agent 'b2pd_drqv2' (DrQV2Options", "agent.lr=0.001"]),
     (["+task.nmae=x"], ["Unknown option +task.nmae=x", "Did you mean task.name?"]),
     (["device=tpu"], ["device='tpu' is not a PyTorch device", "device=cpu"]),
     (["device=cuda:7"] if torch.cuda.is_available() else ["device=cuda"],
      ["cuda:7 does not exist"] if torch.cuda.is_available() else ["sees no CUDA GPU", "device=cpu"]),
     (["task.suite=bullet"], ["simulator suite 'bullet'", "known: dmc, mujoco, pybullet, toy"]),
     (["seed=4294967296"], ["seed=4294967296", "an integer from 0 to 4294967295"]),
-    (["agent=sac", "agent.log_std_bounds=[2,-5]"], ["agent.log_std_bounds=[2, -5]", "low < high"]),
+    (["agent=sac", "agent.log_std_bounds=[2,-5]"], ["agent.log_std_bounds=[2.0, -5.0]", "low < high"]),
     (["trajectory_checkpoints=5"], ["trajectory_checkpoints=5", "a list of frames"]),
     (["trajectory_checkpoints=[soon]"], ["trajectory_checkpoints=['soon']", "a list of frames"]),
     (["obs=pixels", "trajectory_checkpoints=[0]"], ["only with obs=state"]),
@@ -65,7 +75,7 @@ def test_bad_option_is_refused_with_what_to_do(overrides, expected):
     message = problems(*overrides)
     for text in expected:
         assert text in message
-    assert "nothing was started" in message
+    assert "nothing was started" in message.lower()
 
 
 def test_pixel_images_must_fit_the_encoder_and_the_render():
@@ -85,32 +95,48 @@ def test_b2pd_options_are_checked():
                        "+agent.b2pd.etaa=3")
     for text in ("agent.b2pd.num_candidates=0", "H, the behaviour-prior candidates", "an integer >= 1",
                  "agent.b2pd.xi=-0.1", "agent.b2pd.eta=-1", "a number >= 0",
-                 "agent.b2pd.etaa is not an option", "Did you mean agent.b2pd.eta?"):
+                 "Unknown option +agent.b2pd.etaa=3", "Did you mean agent.b2pd.eta?"):
         assert text in message
 
 
 def test_the_readings_of_b2pd_and_the_temperature_are_checked_before_anything_is_built():
     message = problems("agent=b2pd_sac", "agent.b2pd.distill=l2", "agent.b2pd.target_noise=sdaa",
                        "agent.b2pd.zeta_norm=all", "agent.b2pd.policy_action=mode", "agent.b2pd.kl_reduction=max",
-                       "agent.b2pd.anchor_eps=0", "agent.b2pd.anchor_std=-1", "agent.b2pd.latent_clip=0",
-                       "agent.learn_temperature=maybe")
+                       "agent.b2pd.anchor_eps=0", "agent.b2pd.anchor_std=-1", "agent.b2pd.latent_clip=0")
     for text in ("agent.b2pd.distill='l2'", "one of nll, kl_sg, rkl, mse, mse_sample",
                  "agent.b2pd.target_noise='sdaa'", "one of sda, gaussian, linear_decay, none",
                  "agent.b2pd.zeta_norm='all'", "agent.b2pd.policy_action='mode'", "agent.b2pd.kl_reduction='max'",
                  "agent.b2pd.anchor_eps=0", "agent.b2pd.anchor_std=-1", "agent.b2pd.latent_clip=0",
-                 "null or a number > 0", "agent.learn_temperature='maybe'"):
+                 "null or a number > 0"):
         assert text in message, text
+    assert "agent.learn_temperature='maybe' is not valid" in problems("agent=b2pd_sac", "agent.learn_temperature=maybe")
     validate(compose_config(*STATE, "agent=b2pd_sac", "agent.b2pd.latent_clip=null", "agent.b2pd.distill=rkl"))
 
 
-def test_new_agent_options_are_checked_by_their_name_pattern():
+def test_an_option_that_no_declaration_has_is_refused_wherever_it_was_added():
     cfg = compose_config(*STATE)
-    with open_dict(cfg.agent):   # options a new backbone might add
-        cfg.agent.alpha_lr, cfg.agent.encoder_tau, cfg.agent.policy_every = 0.0, 2.0, 0
+    with open_dict(cfg.agent), open_dict(cfg.agent.b2pd):   # as code or a yaml file might add them
+        cfg.agent.policy_every, cfg.agent.b2pd.etaa = 0, 1.0
     with pytest.raises(ConfigError) as error:
         validate(cfg, overrides=[])
-    for text in ("agent.alpha_lr=0.0", "a learning rate", "agent.encoder_tau=2.0", "agent.policy_every=0"):
+    for text in ("Unknown option agent.policy_every=0: agent 'b2pd_drqv2' (DrQV2Options in pixel_b2pd/options.py)",
+                 "Unknown option agent.b2pd.etaa=1.0: B2PDOptions", "Did you mean agent.b2pd.eta?"):
         assert text in str(error.value)
+
+
+@pytest.mark.parametrize("agent", AGENTS)
+def test_every_option_of_every_agent_is_declared_with_its_meaning_and_its_value_inside_its_range(agent):
+    for obs in ("pixels", "state"):
+        cfg = compose_config(f"agent={agent}", f"obs={obs}", "task=cartpole_swingup")
+        values = OmegaConf.to_container(cfg, resolve=True)
+        nodes = list(validation._declared_nodes(cfg, values))
+        assert {prefix for prefix, *_ in nodes} >= {"", "task.", "obs.", "agent."}
+        for prefix, schema, _, node_values in nodes:
+            docs = {name: (doc, rule) for name, _, doc, rule in declared(schema)}
+            assert set(node_values) == set(docs), (prefix, set(node_values) ^ set(docs))
+            for name, (doc, rule) in docs.items():
+                assert doc, f"{schema.__name__}.{name} has no meaning"
+                assert rule is None or rule.accepts(node_values[name]), (prefix + name, node_values[name])
 
 
 @pytest.mark.parametrize("task, module, package", [("cartpole_swingup", "dm_control", "dm-control"),
@@ -123,8 +149,8 @@ def test_a_missing_simulator_package_names_what_to_install(monkeypatch, task, mo
 
 def test_a_valid_configuration_passes():
     validate(compose_config(*STATE), overrides=list(STATE))
-    validate(compose_config("task=walker_walk", "obs=pixels", "+agent.actor_lr=3e-4"),
-             overrides=["+agent.actor_lr=3e-4"])
+    validate(compose_config("task=walker_walk", "obs=pixels", "agent.actor_lr=3e-4"),
+             overrides=["agent.actor_lr=3e-4"])
 
 
 def test_validation_comes_before_any_environment_or_agent(monkeypatch, tmp_path):
@@ -152,7 +178,7 @@ def test_train_py_prints_the_message_without_a_traceback(tmp_path):
     (["hydra/launcher=joblib", "task=toy", "batchsize=8"], "Did you mean batch_size=8?"),
 ])
 def test_an_override_of_a_missing_key_names_the_closest_keys(overrides, suggestion):
-    message = missing_key_message(overrides)
+    message = override_message(overrides)
     assert message.startswith(f"Unknown option {overrides[-1]}: the configuration has no key")
     assert suggestion in message
 
@@ -160,7 +186,7 @@ def test_an_override_of_a_missing_key_names_the_closest_keys(overrides, suggesti
 @pytest.mark.parametrize("overrides", [["task=toy", "batch_size=8", "agent.b2pd.eta=0"], ["+batchsize=8"],
                                        ["agent=drqv2,sac", "seed=1,2"], ["nstep=("]])
 def test_overrides_of_existing_keys_or_that_hydra_reports_itself_give_no_message(overrides):
-    assert missing_key_message(overrides) is None
+    assert override_message(overrides) is None
 
 
 @pytest.mark.slow

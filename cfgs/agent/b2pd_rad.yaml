@@ -1,7 +1,8 @@
-# B2PD on RAD: RAD (cfgs/agent/rad.yaml, unchanged) plus the B2PD component (cfgs/agent_base/b2pd.yaml).
+# B2PD on RAD: RAD (cfgs/agent/rad.yaml, unchanged) plus the B2PD
+# component, whose options and the paper's defaults are declared in pixel_b2pd/options.py (B2PDOptions).
 defaults:
   - rad
-  - /agent_base/b2pd@b2pd
+  - /schema/b2pd@b2pd
   - _self_
 name: b2pd_rad
 b2pd:

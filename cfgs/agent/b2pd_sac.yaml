@@ -1,7 +1,8 @@
-# B2PD on SAC: SAC (cfgs/agent/sac.yaml, unchanged) plus the B2PD component (cfgs/agent_base/b2pd.yaml).
+# B2PD on SAC: SAC (cfgs/agent/sac.yaml, unchanged) plus the B2PD
+# component, whose options and the paper's defaults are declared in pixel_b2pd/options.py (B2PDOptions).
 defaults:
   - sac
-  - /agent_base/b2pd@b2pd
+  - /schema/b2pd@b2pd
   - _self_
 name: b2pd_sac
 b2pd:

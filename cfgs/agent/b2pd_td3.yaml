@@ -1,8 +1,9 @@
-# B2PD on TD3: TD3 (cfgs/agent/td3.yaml) plus the B2PD component (cfgs/agent_base/b2pd.yaml).
+# B2PD on TD3: TD3 (cfgs/agent/td3.yaml) plus the B2PD
+# component, whose options and the paper's defaults are declared in pixel_b2pd/options.py (B2PDOptions).
 # TD3 predicts no std, so its own target policy smoothing stays and SDA adds nothing (docs/algorithm.md, "SDA").
 defaults:
   - td3
-  - /agent_base/b2pd@b2pd
+  - /schema/b2pd@b2pd
   - _self_
 name: b2pd_td3
 actor_update_every: 1       # d = 1: B2PD (TD3) "updates the policy at every iteration" (paper, Runtime Analysis)

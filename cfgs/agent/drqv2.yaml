@@ -1,6 +1,9 @@
 # DrQ-v2 (Yarats et al. 2021, "Mastering Visual Continuous Control: Improved
 # Data-Augmented Reinforcement Learning"). Every default below is the one in
 # facebookresearch/drqv2 cfgs/config.yaml unless a comment says otherwise.
+defaults:
+  - /schema/agent/DrQV2Options@_here_   # what each option means, and its range: pixel_b2pd/options.py
+  - _self_
 _target_: pixel_b2pd.agents.drqv2.DrQV2Agent
 name: drqv2
 backbone: drqv2

@@ -6,6 +6,9 @@
 # settings for what the code leaves per task (learning rate 2e-4 on cheetah_run, action repeat per task:
 # in the cfgs/task yamls' tuned.pixels.rad blocks, and by domain for DMC tasks without one, config.py
 # RAD_ACTION_REPEAT). obs=state is SAC with these settings and no augmentation.
+defaults:
+  - /schema/agent/RADOptions@_here_   # what each option means, and its range: pixel_b2pd/options.py
+  - _self_
 _target_: pixel_b2pd.agents.rad.RADAgent
 name: rad
 backbone: rad
@@ -24,7 +27,7 @@ encoder_centre: false           # PixelEncoder.forward_conv: obs / 255, no -0.5
 conv_init: delta_orthogonal     # curl_sac.weight_init
 adam_betas: [0.9, 0.999]        # --actor_beta, --critic_beta 0.9
 init_temperature: 0.1           # --init_temperature
-learn_temperature: true         # auto-tuned towards target_entropy (SB3 ent_coef="auto"); false keeps alpha = init_temperature
+learn_temperature: true         # RadSacAgent learns log_alpha
 alpha_lr: 1e-4                  # --alpha_lr
 alpha_betas: [0.5, 0.999]       # --alpha_beta 0.5
 log_std_bounds: [-10, 2]        # --actor_log_std_min, --actor_log_std_max (tanh-rescaled, curl_sac.Actor)

@@ -3,6 +3,9 @@
 # and CleanRL's sac_continuous_action.py, which agree except where a comment says which one is followed.
 # Pixels: the same agent reads DrQ-v2's conv encoder through a Linear-LayerNorm-Tanh trunk (feature_dim 50)
 # and random shifts; nothing else changes.
+defaults:
+  - /schema/agent/SACOptions@_here_   # what each option means, and its range: pixel_b2pd/options.py
+  - _self_
 _target_: pixel_b2pd.agents.sac.SACAgent
 name: sac
 backbone: sac
@@ -16,7 +19,7 @@ target_update_every: 1          # SB3 target_update_interval, CleanRL target_net
 num_expl_steps: 5000            # uniform random actions, in agent steps: CleanRL learning_starts=5e3
 augmentation: shift             # pixels: DrQ-v2's random shift; ignored for obs=state
 init_temperature: 1.0           # SB3 ent_coef="auto" (initial 1.0); CleanRL log_alpha=0
-learn_temperature: true         # auto-tuned towards target_entropy (SB3 ent_coef="auto"); false keeps alpha = init_temperature
+learn_temperature: true         # SB3 ent_coef="auto", CleanRL autotune=True
 alpha_lr: 3e-4                  # SB3 (one learning rate for all); CleanRL uses q_lr=1e-3
 log_std_bounds: [-5, 2]         # tanh-rescaled as CleanRL (LOG_STD_MIN/MAX) and pytorch_sac; SB3 clamps to [-20, 2]
 # target_entropy defaults to -|A| (SB3 target_entropy="auto", CleanRL, Haarnoja et al. 2018b)

@@ -4,6 +4,9 @@
 # issue asks and so that SAC and TD3 start alike: 5,000 random steps instead of sfujim's start_timesteps=25e3.
 # Pixels: the same agent reads DrQ-v2's conv encoder through a Linear-LayerNorm-Tanh trunk (feature_dim 50)
 # and random shifts; nothing else changes.
+defaults:
+  - /schema/agent/TD3Options@_here_   # what each option means, and its range: pixel_b2pd/options.py
+  - _self_
 _target_: pixel_b2pd.agents.td3.TD3Agent
 name: td3
 backbone: td3

@@ -16,7 +16,7 @@ class DrQV2Agent(ActorCriticAgent):
     clipped to ``stddev_clip``, as in the reference.
     """
 
-    def __init__(self, stddev_schedule: str, stddev_clip: float, **kwargs):
+    def __init__(self, *, stddev_schedule: str, stddev_clip: float, **kwargs):
         super().__init__(**kwargs)
         self.stddev_schedule = Schedule(stddev_schedule)
         self.stddev_clip = stddev_clip

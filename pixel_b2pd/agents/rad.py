@@ -20,7 +20,7 @@ from pixel_b2pd.utils import soft_update
 
 
 class RADAgent(SACAgent):
-    def __init__(self, encoder_target_tau: float, **kwargs):
+    def __init__(self, *, encoder_target_tau: float, **kwargs):
         super().__init__(**kwargs)
         self.encoder_target_tau = encoder_target_tau
         self.encoder_target = copy.deepcopy(self.encoder).requires_grad_(False)

@@ -23,9 +23,8 @@ class SACAgent(ActorCriticAgent):
     stochastic_actor = True
     metric_names = ActorCriticAgent.metric_names + ("alpha", "alpha_loss")
 
-    def __init__(self, init_temperature: float, alpha_lr: float, log_std_bounds: tuple[float, float],
-                 alpha_betas: tuple[float, float] = (0.9, 0.999), target_entropy: float | None = None,
-                 learn_temperature: bool = True, **kwargs):
+    def __init__(self, *, init_temperature: float, alpha_lr: float, log_std_bounds: tuple[float, float],
+                 alpha_betas: tuple[float, float], target_entropy: float | None, learn_temperature: bool, **kwargs):
         super().__init__(**kwargs)
         self.learn_temperature = learn_temperature
         self.log_std_bounds = tuple(log_std_bounds)

@@ -20,7 +20,7 @@ class TD3Agent(ActorCriticAgent):
     TD3); the target actor moves with the target critic.
     """
 
-    def __init__(self, expl_noise: float, policy_noise: float, noise_clip: float, **kwargs):
+    def __init__(self, *, expl_noise: float, policy_noise: float, noise_clip: float, **kwargs):
         super().__init__(**kwargs)
         self.expl_noise = expl_noise
         self.policy_noise = policy_noise
