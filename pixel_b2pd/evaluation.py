@@ -1,4 +1,5 @@
-"""What evaluation measures besides the return: the critic's bias, and trajectories for the toy figure.
+"""Evaluation episodes (:func:`run_episodes`), and what evaluation measures besides the return: the critic's
+bias, and trajectories for the toy figure.
 
 **Q bias** (the paper's overestimation figure, sec. "value estimation"): at
 every state-action pair an evaluation episode visits, the critic's estimate
@@ -22,14 +23,56 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import torch
 
 from pixel_b2pd.envs.base import Env, TimeStep
 
+if TYPE_CHECKING:
+    from pixel_b2pd.video import VideoRecorder
+
 TRAJECTORY_SEED_OFFSET = 200_000
 _Q_BATCH = 256
+
+
+def run_episodes(agent, env: Env, episodes: int, step: int, *, video: VideoRecorder | None = None,
+                 video_name: str = "eval.mp4", q_bias: QBias | None = None,
+                 check: Callable[[TimeStep], None] | None = None, interrupted: Callable[[], bool] | None = None,
+                 on_episode: Callable[[int], None] | None = None) -> tuple[float, int] | None:
+    """``episodes`` episodes of the agent's mean action at training step ``step``: (summed reward, agent steps).
+
+    ``video`` records the first episode as ``video_name``; ``q_bias`` scores the critic at each visited pair;
+    ``check`` sees every time step before it counts; ``on_episode(k)`` is called as episode k (0-based)
+    starts. None, with the interrupted episode's frames dropped, as soon as ``interrupted()`` is true.
+    """
+    total_reward, total_steps = 0.0, 0
+    for episode in range(episodes):
+        if on_episode is not None:
+            on_episode(episode)
+        time_step = env.reset()
+        if video is not None:
+            video.init(env, enabled=episode == 0)
+        while not time_step.last:
+            if interrupted is not None and interrupted():
+                if video is not None:
+                    video.init(env, enabled=False)
+                return None
+            observation = cast(np.ndarray, time_step.observation)   # every step but a reset's observes
+            action = agent.act(observation, step, eval_mode=True)
+            time_step = env.step(action)
+            if check is not None:
+                check(time_step)
+            if q_bias is not None:
+                q_bias.add(observation, action, time_step)
+            if video is not None:
+                video.record(env)
+            total_reward += time_step.reward
+            total_steps += 1
+        if video is not None:
+            video.save(video_name)
+    return total_reward, total_steps
 
 
 class QBias:

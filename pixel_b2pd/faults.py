@@ -50,8 +50,10 @@ from typing import cast
 
 import numpy as np
 import psutil
+from omegaconf import OmegaConf
 
 from pixel_b2pd import snapshot as snap
+from pixel_b2pd.build import make_replay
 from pixel_b2pd.replay import ReplayBuffer
 
 TRAIN = Path(__file__).resolve().parent.parent / "train.py"
@@ -67,12 +69,9 @@ SMALL_RUN = (
 
 def replay_from_snapshot(run_dir: Path, payload: dict) -> ReplayBuffer:
     """The replay buffer a resume of ``run_dir`` would start with (raises SnapshotError if it cannot be read)."""
-    cfg, identity = payload["config"], payload["identity"]
-    obs_shape, stack = tuple(identity["obs_shape"]), int(cfg["frame_stack"])
-    frame_shape = (obs_shape[0] // stack, *obs_shape[1:]) if stack > 1 else obs_shape
-    dtype = np.uint8 if cfg["obs"]["type"] == "pixels" else np.float32
-    buffer = ReplayBuffer(int(cfg["replay_capacity"]), frame_shape, dtype, stack, tuple(identity["action_shape"]),
-                          int(cfg["nstep"]), float(cfg["discount"]))
+    cfg, identity = OmegaConf.create(payload["config"]), payload["identity"]
+    dtype = np.dtype(np.uint8 if cfg.obs.type == "pixels" else np.float32)
+    buffer = make_replay(cfg, tuple(identity["obs_shape"]), dtype, tuple(identity["action_shape"]))
     buffer.restore(run_dir / "replay", payload["replay"])
     return buffer
 

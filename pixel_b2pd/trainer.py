@@ -17,14 +17,14 @@ from typing import cast
 
 import numpy as np
 import psutil
-import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pixel_b2pd import provenance
 from pixel_b2pd import snapshot as snap
 from pixel_b2pd.agents.base import Batch
-from pixel_b2pd.config import make_agent, resolve_device, resolve_precision, store_options
-from pixel_b2pd.envs import TimeStep, make_env, rendering
+from pixel_b2pd.build import build
+from pixel_b2pd.config import resolve_device, store_options
+from pixel_b2pd.envs import TimeStep
 from pixel_b2pd.errors import (
     INTERRUPTED_EXIT_CODE,
     LogWriteError,
@@ -34,20 +34,15 @@ from pixel_b2pd.errors import (
     SnapshotWriteError,
     first_line,
 )
-from pixel_b2pd.evaluation import QBias, TrajectoryRecorder
+from pixel_b2pd.evaluation import QBias, TrajectoryRecorder, run_episodes
 from pixel_b2pd.guard import NonFiniteGuard, StopSignals, check_env_output
-from pixel_b2pd.launch import configure_torch_threads, job_variant
+from pixel_b2pd.launch import job_variant
 from pixel_b2pd.lock import RunLock
 from pixel_b2pd.logger import Logger, MeanMetrics
 from pixel_b2pd.meta import RunMeta
-from pixel_b2pd.replay import ReplayBuffer
 from pixel_b2pd.snapshot import make_run_dir
-from pixel_b2pd.utils import set_seed_everywhere
 from pixel_b2pd.validation import validate
 from pixel_b2pd.video import VideoRecorder
-
-# Evaluation episodes use their own environment, seeded apart from the training one.
-EVAL_SEED_OFFSET = 100_000
 
 
 def _human_bytes(n: float) -> str:
@@ -61,9 +56,8 @@ def _human_bytes(n: float) -> str:
 class Workspace:
     def __init__(self, cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None):
         """Validate ``cfg`` and take ``run_dir``; ``overrides`` (the command line's) are stored for resumes."""
-        validate(cfg)
+        validate(cfg)   # before the run directory is made or taken: a refused run leaves nothing behind
         self.sources = provenance.sources(cfg, overrides or [], provenance.choices_of(cfg))
-        # Resolved once: an unresolved ${tuned:...} is looked up again on every access (milliseconds each).
         OmegaConf.resolve(cfg)
         self.cfg = cfg
         # resume=<dir> continues that directory whatever Hydra's output directory is (e.g. under -m).
@@ -81,14 +75,9 @@ class Workspace:
         cfg = self.cfg
         self.job_id = snap.submitit_job_id()
         resume_payload, restart_logs = snap.claim_run_dir(self.run_dir, cfg.resume, self.job_id)
-        self.device = resolve_device(cfg.device)
         if cfg.precision == "auto":
-            self.sources["precision"] = f"{self.sources.get('precision')}: auto, resolved for {self.device.type}"
-        cfg.precision = resolve_precision(cfg.precision, self.device)   # config.yaml and meta.json record which
-        if self.device.type == "cuda":
-            torch.backends.cudnn.benchmark = True   # fixed input shapes: let cuDNN pick its fastest convolutions
-        configure_torch_threads(cfg.torch_threads)
-        set_seed_everywhere(cfg.seed)
+            self.sources["precision"] = f"{self.sources.get('precision')}: auto, resolved for " \
+                                        f"{resolve_device(cfg.device).type}"
 
         self.counters = Counters(next_snapshot_frame=cfg.snapshot_every_frames,
                                  started_at=datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
@@ -99,18 +88,9 @@ class Workspace:
         self._eval_metrics = MeanMetrics()
         self._progress = None
 
-        self.train_env = self._make_env(cfg.seed)
-        self.eval_env = self._make_env(cfg.seed + EVAL_SEED_OFFSET)
-        if cfg.save_video and self.eval_env.requires_gl:
-            rendering.require()
-        self.agent = make_agent(cfg, self.train_env.observation_shape, self.train_env.action_shape, self.device)
-        frame_shape = self.train_env.env.observation_shape if cfg.frame_stack > 1 else \
-            self.train_env.observation_shape
-        self.replay = ReplayBuffer(
-            capacity=cfg.replay_capacity, frame_shape=frame_shape,
-            frame_dtype=self.train_env.observation_dtype, frame_stack=cfg.frame_stack,
-            action_shape=self.train_env.action_shape, nstep=cfg.nstep, discount=cfg.discount, seed=cfg.seed,
-        )
+        self.parts = build(cfg)
+        self.device, self.agent, self.replay = self.parts.device, self.parts.agent, self.parts.replay
+        self.train_env, self.eval_env = self.parts.train_env, self.parts.eval_env
         self._report_replay_memory()
 
         self.nonfinite = NonFiniteGuard(self.agent, cfg.on_nonfinite, lambda: self.last_snapshot_frame)
@@ -125,7 +105,7 @@ class Workspace:
         self._write_options(overrides)
         self.trajectories = TrajectoryRecorder(
             self.run_dir, cfg.trajectory_checkpoints, cfg.trajectory_episodes, cfg.trajectory_policy,
-            self._make_env, cfg.seed, start_frame=self.global_frame, resumed=resume_payload is not None)
+            self.parts.make_env, cfg.seed, start_frame=self.global_frame, resumed=resume_payload is not None)
         self.meta = RunMeta(self.run_dir, cfg, self.device, start_frame=self.global_frame, variant=job_variant())
 
     # ------------------------------------------------------------------ set-up
@@ -140,14 +120,6 @@ class Workspace:
         except OSError as error:
             raise LogWriteError(f"Could not write the options of the run to {self.run_dir} ({first_line(error)}); "
                                 "nothing was started. Free some space or pick a writable run directory.") from None
-
-    def _make_env(self, seed: int):
-        cfg = self.cfg
-        # The evaluation and trajectory environments' seeds are offsets of cfg.seed (< 2^32, validated), which
-        # the simulators' seeding (NumPy's RandomState) needs below 2^32.
-        seed %= 2**32
-        return make_env(cfg.task.suite, cfg.task.name, cfg.obs.type, seed, cfg.action_repeat,
-                        cfg.frame_stack, cfg.render_size, cfg.max_episode_frames)
 
     def _report_replay_memory(self) -> None:
         need = self.replay.max_nbytes
@@ -173,25 +145,17 @@ class Workspace:
         cfg = self.cfg
         self.nonfinite.check_parameters(self.global_frame, "before an evaluation")
         start = time.time()
-        total_reward, total_steps = 0.0, 0
         q_bias = QBias(self.agent, cfg.discount, cfg.q_bias_tail_weight) if cfg.q_bias else None
-        for episode in range(cfg.num_eval_episodes):
-            self._show_phase(f"eval {episode + 1}/{cfg.num_eval_episodes}")
-            time_step = self.eval_env.reset()
-            self.video.init(self.eval_env, enabled=episode == 0)
-            while not time_step.last:
-                if signals is not None and signals.pending:
-                    self.video.init(self.eval_env, enabled=False)   # drops the interrupted episode's frames
-                    return False
-                action = self.agent.act(time_step.observation, self.counters.global_step, eval_mode=True)
-                observation, time_step = time_step.observation, self.eval_env.step(action)
-                check_env_output(time_step.reward, time_step.observation, self.global_frame, self.last_snapshot_frame)
-                if q_bias is not None:
-                    q_bias.add(observation, action, time_step)
-                self.video.record(self.eval_env)
-                total_reward += time_step.reward
-                total_steps += 1
-            self.video.save(f"{self.global_frame}.mp4")
+        totals = run_episodes(
+            self.agent, self.eval_env, cfg.num_eval_episodes, self.counters.global_step, video=self.video,
+            video_name=f"{self.global_frame}.mp4", q_bias=q_bias,
+            check=lambda step: check_env_output(step.reward, step.observation, self.global_frame,
+                                                self.last_snapshot_frame),
+            interrupted=(lambda: signals.pending) if signals is not None else None,
+            on_episode=lambda k: self._show_phase(f"eval {k + 1}/{cfg.num_eval_episodes}"))
+        if totals is None:
+            return False
+        total_reward, total_steps = totals
         episodes = max(cfg.num_eval_episodes, 1)
         row = {
             "frame": self.global_frame, "step": self.counters.global_step, "episode": self.counters.global_episode,
@@ -314,8 +278,9 @@ class Workspace:
         self.last_snapshot_frame = self.global_frame
         # The simulator's own state is not in the snapshot: training restarts with a fresh episode from an
         # environment seeded by the episode count, so that it does not replay the run's first episodes.
-        self.train_env = self._make_env(int(np.random.SeedSequence([self.cfg.seed, self.counters.global_episode])
-                                            .generate_state(1)[0]))
+        self.train_env.close()
+        self.train_env = self.parts.train_env = self.parts.make_env(
+            int(np.random.SeedSequence([self.cfg.seed, self.counters.global_episode]).generate_state(1)[0]))
         resolved = cast(dict, OmegaConf.to_container(self.cfg, resolve=True))   # a DictConfig's container: a dict
         changes = [c for c in snap.config_changes(payload["config"], resolved) if not c.startswith("resume:")]
         print(f"resumed {self.run_dir} at frame {self.global_frame:,} (episode {self.counters.global_episode})"

@@ -1,4 +1,5 @@
-"""Q bias against returns computed by hand; trajectory checkpoints end to end, leaving training unchanged."""
+"""Evaluation episodes; Q bias against returns computed by hand; trajectory checkpoints end to end, leaving
+training unchanged."""
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ from pixel_b2pd.analysis.toy_heatmap import write_toy_heatmap
 from pixel_b2pd.config import make_agent
 from pixel_b2pd.envs.base import TimeStep
 from pixel_b2pd.errors import ConfigError
-from pixel_b2pd.evaluation import QBias, TrajectoryRecorder
+from pixel_b2pd.evaluation import QBias, TrajectoryRecorder, run_episodes
 from pixel_b2pd.validation import validate
 
 TIMING = {"fps", "total_time", "eval_time"}
@@ -111,3 +112,59 @@ def test_a_resumed_run_records_only_the_checkpoints_after_its_snapshot(tmp_path)
     resumed = TrajectoryRecorder(tmp_path, [100, 200, 300], 1, "eval", make_env=None, seed=1,
                                  start_frame=200, resumed=True)
     assert resumed.pending == [300] and not resumed.due(299) and resumed.due(300)
+
+
+class CountingEnv:
+    """Episodes of ``length`` steps with reward 1.0 each."""
+
+    def __init__(self, length: int):
+        self.length, self.t = length, 0
+
+    def reset(self) -> TimeStep:
+        self.t = 0
+        return TimeStep(np.zeros(1, np.float32), 0.0, 1.0, True, False)
+
+    def step(self, action) -> TimeStep:
+        self.t += 1
+        return TimeStep(np.full(1, self.t, np.float32), 1.0, 1.0, False, self.t == self.length)
+
+
+class MeanActionAgent:
+    def __init__(self):
+        self.calls = []
+
+    def act(self, observation, step, eval_mode):
+        self.calls.append((step, eval_mode))
+        return np.zeros(1, np.float32)
+
+
+class FakeVideo:
+    def __init__(self):
+        self.events = []
+
+    def init(self, env, enabled=True):
+        self.events.append(("init", enabled))
+
+    def record(self, env):
+        self.events.append("frame")
+
+    def save(self, name):
+        self.events.append(("save", name))
+
+
+def test_evaluation_episodes_sum_rewards_and_steps_with_the_mean_action():
+    agent, video, seen, started = MeanActionAgent(), FakeVideo(), [], []
+    totals = run_episodes(agent, CountingEnv(4), 3, step=7, video=video, video_name="90.mp4",
+                          check=seen.append, on_episode=started.append)
+    assert totals == (12.0, 12)
+    assert set(agent.calls) == {(7, True)} and len(agent.calls) == 12
+    assert len(seen) == 12 and started == [0, 1, 2]
+    assert video.events[0] == ("init", True) and video.events.count(("init", False)) == 2   # only the first
+    assert video.events.count(("save", "90.mp4")) == 3
+
+
+def test_an_interrupted_evaluation_returns_nothing_and_drops_its_frames():
+    agent, video = MeanActionAgent(), FakeVideo()
+    totals = run_episodes(agent, CountingEnv(10), 2, step=0, video=video, interrupted=lambda: len(agent.calls) >= 3)
+    assert totals is None and len(agent.calls) == 3
+    assert video.events[-1] == ("init", False) and ("save", "eval.mp4") not in video.events

@@ -33,6 +33,7 @@ import statistics
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import cast
 
 import hydra
 import numpy as np
@@ -42,7 +43,9 @@ from omegaconf import DictConfig
 from torch.utils.flop_counter import FlopCounterMode
 
 from pixel_b2pd.agents.base import Batch
+from pixel_b2pd.build import RunParts, build
 from pixel_b2pd.config import CONFIG_DIR, install
+from pixel_b2pd.evaluation import QBias, run_episodes
 from pixel_b2pd.replay import ReplayBuffer
 from pixel_b2pd.utils import huge_pages
 
@@ -101,30 +104,30 @@ def synchronise(device: torch.device) -> None:
 class TrainingLoop:
     """The trainer's inner loop without its logging: act, update when due, env step, store (see trainer.py)."""
 
-    def __init__(self, workspace):
-        self.workspace = workspace
+    def __init__(self, parts: RunParts):
+        self.parts = parts
+        self.step = 0   # agent steps so far, as the trainer's counter
         self.reset()
 
     def reset(self) -> None:
         """Start a new training episode."""
-        self.time_step = self.workspace.train_env.reset()
-        self.workspace.replay.add(self.time_step)
+        self.time_step = self.parts.train_env.reset()
+        self.parts.replay.add(self.time_step)
 
     def run(self, steps: int, update: bool) -> float:
         """``steps`` agent steps (updating when due if ``update``); their wall-clock seconds."""
-        ws, agent = self.workspace, self.workspace.agent
+        parts, agent = self.parts, self.parts.agent
         start = time.perf_counter()
         for _ in range(steps):
-            step = ws.counters.global_step
-            action = agent.act(self.time_step.observation, step, eval_mode=False)
-            if update and step % agent.update_every_steps == 0:
-                agent.update(Batch.from_numpy(ws.replay.sample(ws.cfg.batch_size), ws.device), step)
-            self.time_step = ws.train_env.step(action)
-            ws.replay.add(self.time_step, action)
-            ws.counters.global_step += 1
+            action = agent.act(cast(np.ndarray, self.time_step.observation), self.step, eval_mode=False)
+            if update and self.step % agent.update_every_steps == 0:
+                agent.update(Batch.from_numpy(parts.replay.sample(parts.cfg.batch_size), parts.device), self.step)
+            self.time_step = parts.train_env.step(action)
+            parts.replay.add(self.time_step, action)
+            self.step += 1
             if self.time_step.last:
                 self.reset()
-        synchronise(ws.device)
+        synchronise(parts.device)
         return time.perf_counter() - start
 
 
@@ -134,15 +137,14 @@ def _ms(seconds: list[float] | None) -> float | None:
 
 def measure(cfg: DictConfig, run_dir: Path) -> dict:
     """Run the phases of the module docstring for one configuration; the JSON line's fields."""
-    from pixel_b2pd.trainer import Workspace
     from pixel_b2pd.video import VideoRecorder
 
     bench = cfg.bench
-    workspace = Workspace(cfg, run_dir)
-    agent, replay, device = workspace.agent, workspace.replay, workspace.device
+    parts = build(cfg)
+    agent, replay, device = parts.agent, parts.replay, parts.device
     repeat = cfg.action_repeat
 
-    loop = TrainingLoop(workspace)
+    loop = TrainingLoop(parts)
     seed_steps = bench.seed_frames // repeat
     seed_fps = seed_steps * repeat / loop.run(seed_steps, update=False)
 
@@ -151,13 +153,13 @@ def measure(cfg: DictConfig, run_dir: Path) -> dict:
         loop.reset()
 
     # Past the uniform-exploration phase, so that acting runs the policy as in training.
-    workspace.counters.global_step = max(workspace.counters.global_step, agent.num_expl_steps)
+    loop.step = max(loop.step, agent.num_expl_steps)
     sample_seconds, update_seconds = [], []
     for i in range(bench.warmup_updates + bench.updates):
         start = time.perf_counter()
         batch = Batch.from_numpy(replay.sample(cfg.batch_size), device)
         sampled = time.perf_counter()
-        agent.update(batch, workspace.counters.global_step)
+        agent.update(batch, loop.step)
         synchronise(device)
         if i >= bench.warmup_updates:
             sample_seconds.append(sampled - start)
@@ -167,28 +169,30 @@ def measure(cfg: DictConfig, run_dir: Path) -> dict:
     if bench.flop_updates:
         with FlopCounterMode(display=False) as counter:
             for _ in range(bench.flop_updates):
-                agent.update(Batch.from_numpy(replay.sample(cfg.batch_size), device), workspace.counters.global_step)
+                agent.update(Batch.from_numpy(replay.sample(cfg.batch_size), device), loop.step)
         update_gflop = counter.get_total_flops() / bench.flop_updates / 1e9
 
     train_seconds = loop.run(bench.train_steps, update=True)
 
     eval_seconds = act_seconds = env_seconds = None
     if bench.eval_episodes:
-        workspace.cfg.num_eval_episodes = bench.eval_episodes
-        with timed_calls(agent, "act") as act_seconds, timed_calls(workspace.eval_env, "step") as env_seconds:
+        with timed_calls(agent, "act") as act_seconds, timed_calls(parts.eval_env, "step") as env_seconds:
             start = time.perf_counter()
-            workspace.evaluate()
+            q_bias = QBias(agent, cfg.discount, cfg.q_bias_tail_weight) if cfg.q_bias else None   # as the trainer
+            run_episodes(agent, parts.eval_env, bench.eval_episodes, loop.step, q_bias=q_bias)
+            if q_bias is not None:
+                q_bias.result()
             eval_seconds = (time.perf_counter() - start) / bench.eval_episodes
 
     video_eval_seconds = video_encode_seconds = None
     if bench.video:
-        workspace.cfg.num_eval_episodes = 1
-        workspace.video = VideoRecorder(run_dir / "video", size=cfg.video_size)
+        video = VideoRecorder(run_dir / "video", size=cfg.video_size)
         start = time.perf_counter()
-        workspace.evaluate()
+        run_episodes(agent, parts.eval_env, 1, loop.step, video=video)
         video_eval_seconds = time.perf_counter() - start
-        workspace.video.close()
-        video_encode_seconds = workspace.video.encode_seconds
+        video.close()
+        video_encode_seconds = video.encode_seconds
+    parts.close()
 
     return {
         "task": cfg.task.name, "agent": cfg.agent.name, "obs": cfg.obs.type, "device": str(device),

@@ -17,9 +17,7 @@ environment that sees this one's packages and run the command from there::
 from __future__ import annotations
 
 import statistics
-import tempfile
 import time
-from pathlib import Path
 
 import torch
 
@@ -47,19 +45,19 @@ def compare(rounds: int, steps: int, overrides: list[str], threads: int = 1) -> 
     from hydra import compose, initialize_config_dir
 
     from pixel_b2pd.bench.measure import TrainingLoop
+    from pixel_b2pd.build import build
     from pixel_b2pd.config import CONFIG_DIR, install
-    from pixel_b2pd.trainer import Workspace
 
     install()
     fixed = ["task=halfcheetah", "obs=state", "agent=sac", f"torch_threads={threads}", "batch_size=256",
              "agent.hidden_dim=256"]
     with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
         cfg = compose("bench", overrides=[*fixed, *overrides])
-    workspace = Workspace(cfg, Path(tempfile.mkdtemp(prefix="pixel_b2pd_sb3_")))   # sets the thread count
-    warmup = workspace.agent.num_expl_steps   # uniform actions, no updates: the same for SB3's learning_starts
+    parts = build(cfg)   # sets the thread count
+    warmup = parts.agent.num_expl_steps   # uniform actions, no updates: the same for SB3's learning_starts
     model = _sb3_model(cfg.batch_size, cfg.agent.hidden_dim, warmup, cfg.seed)
     model.learn(total_timesteps=warmup + 1)
-    loop = TrainingLoop(workspace)
+    loop = TrainingLoop(parts)
     loop.run(warmup, update=False)
     loop.run(1, update=True)
     ours, theirs = [], []
@@ -71,7 +69,7 @@ def compare(rounds: int, steps: int, overrides: list[str], threads: int = 1) -> 
     ratios = [a / b for a, b in zip(ours, theirs)]
     import stable_baselines3
 
-    return {"task": cfg.task.name, "agent": cfg.agent.name, "precision": workspace.agent.precision,
+    return {"task": cfg.task.name, "agent": cfg.agent.name, "precision": parts.agent.precision,
             "batch_size": cfg.batch_size, "hidden_dim": cfg.agent.hidden_dim, "torch_threads": torch.get_num_threads(),
             "steps_per_round": steps, "pixel_b2pd_steps_per_s": ours, "sb3_steps_per_s": theirs,
             "ratio_per_round": ratios, "median_ratio": statistics.median(ratios),

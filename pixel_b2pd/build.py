@@ -1,0 +1,95 @@
+"""A run's parts built from its configuration, apart from the loop that trains them: :func:`build`.
+
+As TD-MPC2's train.py hands its trainer what it built, :func:`build` returns
+the environments, the agent and the replay of a validated configuration,
+with its device, precision, threads and seeds applied. The training loop
+(:class:`pixel_b2pd.trainer.Workspace`) adds what belongs to a run directory
+(its lock, snapshots, logger, videos and meta.json: the logger opens the
+CSVs at the frame of the snapshot it resumes, which needs the built agent
+and replay first); the benchmarks use the parts alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from pixel_b2pd.config import make_agent, resolve_device, resolve_precision
+from pixel_b2pd.envs import make_env, rendering
+from pixel_b2pd.envs.base import Env
+from pixel_b2pd.launch import configure_torch_threads
+from pixel_b2pd.replay import ReplayBuffer
+from pixel_b2pd.utils import set_seed_everywhere
+from pixel_b2pd.validation import validate
+
+if TYPE_CHECKING:
+    from pixel_b2pd.agents.base import ActorCriticAgent
+
+# Evaluation episodes use their own environment, seeded apart from the training one.
+EVAL_SEED_OFFSET = 100_000
+
+
+@dataclass
+class RunParts:
+    """What one run trains and evaluates; ``cfg`` is resolved, with ``precision`` the one in use."""
+
+    cfg: DictConfig
+    device: torch.device
+    train_env: Env
+    eval_env: Env
+    agent: ActorCriticAgent
+    replay: ReplayBuffer
+
+    def make_env(self, seed: int) -> Env:
+        """Another environment of the run's task, e.g. for the toy figure's trajectories."""
+        return make_run_env(self.cfg, seed)
+
+    def close(self) -> None:
+        self.train_env.close()
+        self.eval_env.close()
+
+
+def make_run_env(cfg: DictConfig, seed: int) -> Env:
+    """The run's task, observations, action repeat, frame stack and time limit, seeded with ``seed``."""
+    # The evaluation and trajectory environments' seeds are offsets of cfg.seed (< 2^32, validated), which
+    # the simulators' seeding (NumPy's RandomState) needs below 2^32.
+    return make_env(cfg.task.suite, cfg.task.name, cfg.obs.type, seed % 2**32, cfg.action_repeat,
+                    cfg.frame_stack, cfg.render_size, cfg.max_episode_frames)
+
+
+def make_replay(cfg: DictConfig, observation_shape: tuple[int, ...], observation_dtype: np.dtype,
+                action_shape: tuple[int, ...]) -> ReplayBuffer:
+    """The run's replay for these (stacked) observations: each frame stored once, stacks rebuilt when sampled."""
+    stack = int(cfg.frame_stack)
+    frame_shape = (observation_shape[0] // stack, *observation_shape[1:]) if stack > 1 else observation_shape
+    return ReplayBuffer(capacity=int(cfg.replay_capacity), frame_shape=tuple(frame_shape),
+                        frame_dtype=observation_dtype, frame_stack=stack, action_shape=tuple(action_shape),
+                        nstep=int(cfg.nstep), discount=float(cfg.discount), seed=int(cfg.seed))
+
+
+def build(cfg: DictConfig) -> RunParts:
+    """Validate and resolve ``cfg`` (in place), apply its device, precision, threads and seeds, and build the run.
+
+    Raises :class:`pixel_b2pd.errors.ConfigError` for a configuration that
+    :func:`pixel_b2pd.validation.validate` refuses, before anything is built.
+    """
+    validate(cfg)
+    # Resolved once: an unresolved ${tuned:...} is looked up again on every access (milliseconds each).
+    OmegaConf.resolve(cfg)
+    device = resolve_device(cfg.device)
+    cfg.precision = resolve_precision(cfg.precision, device)   # config.yaml and meta.json record which
+    if device.type == "cuda":
+        torch.backends.cudnn.benchmark = True   # fixed input shapes: let cuDNN pick its fastest convolutions
+    configure_torch_threads(cfg.torch_threads)
+    set_seed_everywhere(cfg.seed)
+    train_env = make_run_env(cfg, cfg.seed)
+    eval_env = make_run_env(cfg, cfg.seed + EVAL_SEED_OFFSET)
+    if cfg.save_video and eval_env.requires_gl:
+        rendering.require()
+    agent = make_agent(cfg, train_env.observation_shape, train_env.action_shape, device)
+    replay = make_replay(cfg, train_env.observation_shape, train_env.observation_dtype, train_env.action_shape)
+    return RunParts(cfg, device, train_env, eval_env, agent, replay)
