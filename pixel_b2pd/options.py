@@ -389,8 +389,9 @@ class RunOptions:
     q_bias_tail_weight: float = option(0.05, "pairs of a time-limited episode whose unseen future weighs more than "
                                        "this (gamma^steps_left) are left out of q_bias", Real(gt=0, max=1))
     trajectory_checkpoints: list[int] = option(
-        [], "frames at which trajectory_episodes episodes are recorded to <run dir>/trajectories/frame_<frame>.npz "
-        "for the toy figure (obs=state; the paper's: [30000,50000,100000,150000,200000])", FrameList())
+        [], "the frames at which the toy figure's episodes are recorded; obs=state only, trajectory_episodes "
+        "episodes each, to <run dir>/trajectories/frame_<frame>.npz (the paper's: "
+        "[30000,50000,100000,150000,200000])", FrameList())
     trajectory_episodes: int = option(100, "episodes recorded at each trajectory checkpoint", Integer(min=1))
     trajectory_policy: str = option("explore", "the recorded episodes' policy: explore (sampling as in training) "
                                     "or eval (the mean action)", Choice(("explore", "eval")))

@@ -171,14 +171,19 @@ def check_compatible(payload: dict, identity: dict, run_dir: Path) -> None:
 
 
 def config_changes(before: dict, after: dict, prefix: str = "") -> list[str]:
-    """``key: old -> new`` for every option that differs between two resolved configurations."""
+    """``key: old -> new`` for every option that differs between two resolved configurations.
+
+    A key only one of them has shows as ``(not recorded)`` on the other side: a snapshot written before an
+    option was declared (its constructor default then applied) or after one was removed.
+    """
     changes = []
     for key in sorted(set(before) | set(after)):
         old, new = before.get(key), after.get(key)
         if isinstance(old, dict) and isinstance(new, dict):
             changes += config_changes(old, new, f"{prefix}{key}.")
-        elif old != new:
-            changes.append(f"{prefix}{key}: {old!r} -> {new!r}")
+        elif old != new or (key in before) != (key in after):
+            shown = [repr(value) if key in side else "(not recorded)" for value, side in ((old, before), (new, after))]
+            changes.append(f"{prefix}{key}: {shown[0]} -> {shown[1]}")
     return changes
 
 

@@ -76,8 +76,13 @@ def _shown(value: Any) -> str:
 
 
 def _meaning(doc: str) -> str:
-    """A declaration's meaning, up to its first ';' (what follows qualifies it), for a message."""
-    return doc.split(";", 1)[0]
+    """A declaration's meaning up to its first ';' outside parentheses (what follows qualifies it), for a message."""
+    depth = 0
+    for index, char in enumerate(doc):
+        depth += {"(": 1, ")": -1}.get(char, 0)
+        if char == ";" and depth == 0:
+            return doc[:index]
+    return doc
 
 
 def _problem(key: str, value: Any, rule: Rule, doc: str) -> str | None:

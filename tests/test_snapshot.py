@@ -256,3 +256,12 @@ def test_the_counters_round_trip_with_the_keys_of_format_3():
     assert Counters.from_state(state) == counters
     with pytest.raises(KeyError):
         Counters.from_state({k: v for k, v in state.items() if k != "total_time"})
+
+
+def test_config_changes_name_each_changed_option_and_those_one_side_did_not_record():
+    before = {"seed": 1, "agent": {"lr": 1e-3, "b2pd": None, "removed": 2}}
+    after = {"seed": 1, "agent": {"lr": 3e-4, "b2pd": None, "trunk_tanh": True}, "new": None}
+    assert snap.config_changes(before, after) == [
+        "agent.lr: 0.001 -> 0.0003", "agent.removed: 2 -> (not recorded)", "agent.trunk_tanh: (not recorded) -> True",
+        "new: (not recorded) -> None"]
+    assert snap.config_changes(before, before) == []

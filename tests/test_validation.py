@@ -8,7 +8,7 @@ from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf, open_dict
 
 from conftest import REPO, compose_config, run_train
-from pixel_b2pd import trainer, validation
+from pixel_b2pd import build, trainer, validation
 from pixel_b2pd.errors import ConfigError
 from pixel_b2pd.options import declared
 from pixel_b2pd.validation import override_message, validate
@@ -157,7 +157,7 @@ def test_validation_comes_before_any_environment_or_agent(monkeypatch, tmp_path)
     def unexpected(*args, **kwargs):
         raise AssertionError("an environment was built for an invalid configuration")
 
-    monkeypatch.setattr(trainer, "make_env", unexpected)
+    monkeypatch.setattr(build, "make_env", unexpected)
     with pytest.raises(ConfigError, match="batch_size=0"):
         trainer.Workspace(compose_config(*STATE, "batch_size=0"), tmp_path)
     assert not any(tmp_path.iterdir()), "nothing was written"
@@ -190,8 +190,12 @@ def test_overrides_of_existing_keys_or_that_hydra_reports_itself_give_no_message
 
 
 @pytest.mark.slow
-def test_train_py_names_the_key_meant_by_an_override_of_a_missing_one(tmp_path):
-    result = run_train(tmp_path, *STATE, "stddev_schedule=x", check=False)
+@pytest.mark.parametrize("override, expected", [
+    ("stddev_schedule=x", "Did you mean task.stddev_schedule=x or agent.stddev_schedule=x?"),
+    ("nstep=abc", "nstep='abc' is not valid: nstep (steps of the n-step return) must be an integer >= 1."),
+])
+def test_train_py_names_the_key_meant_or_the_range_of_an_override_hydra_refuses(tmp_path, override, expected):
+    result = run_train(tmp_path, *STATE, override, check=False)
     assert result.returncode == 64
-    assert "Did you mean task.stddev_schedule=x or agent.stddev_schedule=x?" in result.stderr
+    assert expected in result.stderr
     assert "Traceback" not in result.stderr + result.stdout
