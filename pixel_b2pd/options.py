@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from collections.abc import Iterator
 from dataclasses import MISSING, dataclass, field, fields, is_dataclass
 from typing import Any
@@ -350,7 +351,7 @@ class RunOptions:
     """
 
     task: TaskOptions = option(REQUIRED, "the task (task=<name>)")
-    agent: Any = option(REQUIRED, "the agent (agent=<name>): one of the declarations above, by its class")
+    agent: Any = option(REQUIRED, "the agent (agent=<name>), declared by its class's options (AGENT_SCHEMAS)")
     obs: ObsOptions = option(REQUIRED, "the observation type (obs=pixels or obs=state)")
     seed: int = option(1, "the seed of Python, NumPy, PyTorch and the environments", Integer(min=0, max=2**32 - 1))
     device: str = option("auto", "the PyTorch device; auto = cuda when available, else cpu")
@@ -435,6 +436,38 @@ class BenchOptions(RunOptions):
     bench: BenchSettings = option(BenchSettings(), "the benchmark's settings")
 
 
+def _shown_default(default: Any) -> str:
+    if default == REQUIRED:
+        return "set by the yaml"
+    if is_dataclass(default):
+        return type(default).__name__
+    text = "null" if default is None else str(default).lower() if isinstance(default, bool) else str(default)
+    return f"`{text}`"
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def markdown() -> str:
+    """docs/options.md: a table per declaration (a subclass lists only the options it adds)."""
+    schemas = [RunOptions, TaskOptions, ObsOptions, AgentOptions, *AGENT_SCHEMAS.values(), B2PDOptions,
+               BenchSettings]
+    parts = ["# Options\n", "Generated from pixel_b2pd/options.py by `python -m pixel_b2pd.options > docs/options.md` "
+             "(tests/test_options.py checks that it is current). An agent's own values, with where each comes "
+             "from, are in its `cfgs/agent/<name>.yaml`; `python -m pixel_b2pd.provenance OVERRIDES` shows where "
+             "each value of a run comes from.\n"]
+    for schema in schemas:
+        inherited = {spec.name for base in schema.__mro__[1:] if is_dataclass(base) for spec in fields(base)}
+        rows = [f"| `{name}` | {_shown_default(default)} | {rule.describe() if rule else ''} | {_cell(doc)} |"
+                for name, default, doc, rule in declared(schema) if name not in inherited]
+        parents = [base.__name__ for base in schema.__mro__[1:] if is_dataclass(base)]
+        doc = re.sub(r":\w+:`", "`", " ".join((schema.__doc__ or "").split())).replace("``", "`")
+        parts.append(f"## {schema.__name__}\n\n{doc}" + (f" Also every option of {parents[0]}." if parents else "")
+                     + "\n\n| option | default | range | meaning |\n|---|---|---|---|\n" + "\n".join(rows) + "\n")
+    return "\n".join(parts)
+
+
 def register() -> None:
     """Put the declarations in Hydra's ConfigStore: ``schema/run``, ``schema/bench``, ``schema/b2pd``, ...
 
@@ -449,3 +482,7 @@ def register() -> None:
         store.store(group="schema", name=name, node=node)
     for schema in AGENT_SCHEMAS.values():
         store.store(group="schema/agent", name=schema.__name__, node=schema)
+
+
+if __name__ == "__main__":
+    print(markdown(), end="")
