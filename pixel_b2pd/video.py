@@ -19,7 +19,7 @@ import numpy as np
 
 
 class VideoRecorder:
-    def __init__(self, directory: Path | None, size: int = 256, fps: int = 20):
+    def __init__(self, directory: Path | None, size: int, fps: int = 20):
         self.directory = directory
         self.size = size
         self.fps = fps
