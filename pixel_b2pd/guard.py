@@ -175,10 +175,13 @@ def check_env_output(reward: float, observation, frame: int, snapshot_frame: int
 
 
 class StopSignals:
-    """Records SIGTERM/SIGUSR1/SIGUSR2 while training; :meth:`hand_over` passes one on after the snapshot.
+    """Records SIGTERM, SIGINT, SIGUSR1 and SIGUSR2 while training; :meth:`hand_over` passes one on after the snapshot.
 
     Handlers can only be installed from the main thread; elsewhere (a thread
-    pool) the signals keep their previous behaviour. Once :meth:`hand_over` has
+    pool) the signals keep their previous behaviour. A signal the process was
+    started ignoring (SIGINT of a job started in the background with ``&`` or
+    ``nohup``) stays ignored: whoever started it asked that it not stop the
+    run, and a snapshot for each would be wasted. Once :meth:`hand_over` has
     decided to stop, leaving the ``with`` block ignores these signals instead of
     restoring their default action, so that the process ends with the stop's
     exit code whatever arrives while it shuts down.
@@ -193,7 +196,8 @@ class StopSignals:
     def __enter__(self) -> StopSignals:
         if threading.current_thread() is threading.main_thread():
             for signum in self.signals:
-                self._previous[signum] = signal.signal(signum, self._record)
+                if signal.getsignal(signum) != signal.SIG_IGN:
+                    self._previous[signum] = signal.signal(signum, self._record)
         return self
 
     def __exit__(self, *exc) -> None:
@@ -221,8 +225,8 @@ class StopSignals:
         if callable(previous) and previous is not signal.default_int_handler:
             previous(signum, None)
             return True
-        self.stopping = previous != signal.SIG_IGN
-        return not self.stopping
+        self.stopping = True
+        return False
 
     @staticmethod
     def name(signum: int) -> str:

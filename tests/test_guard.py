@@ -146,6 +146,7 @@ def test_the_previous_handlers_are_back_when_training_ends_without_a_stop():
 
 
 def test_ctrl_c_is_a_stop_signal_and_later_signals_are_ignored_once_stopping():
+    signal.signal(signal.SIGINT, signal.default_int_handler)   # as a foreground Python process starts
     with StopSignals() as signals:
         os.kill(os.getpid(), signal.SIGINT)   # recorded: no KeyboardInterrupt in the middle of a step
         assert signals.name(signals.received[0]) == "SIGINT"
@@ -166,15 +167,23 @@ def test_nonfinite_messages_say_whether_there_is_a_snapshot_to_resume():
         check_env_output(float("nan"), np.zeros(3, np.float32), 5, snapshot_frame=30)
 
 
-@pytest.mark.parametrize("stop", ["SIGTERM", "SIGINT"])
-def test_repeated_stop_signals_still_end_with_a_snapshot_and_exit_75(tmp_path, stop):
+def start_long_run(run_dir, sigint: object = signal.SIG_DFL) -> subprocess.Popen:
+    """A STATE_TINY train.py that trains on for minutes, started with SIGINT's disposition set to ``sigint``
+    (a test run in the background inherits SIG_IGN), once it has logged three episodes."""
     process = subprocess.Popen([sys.executable, str(REPO / "train.py"), *STATE_TINY, "num_train_frames=100000",
-                                f"hydra.run.dir={tmp_path}"], cwd=REPO, stdout=subprocess.DEVNULL,
-                               stderr=subprocess.PIPE, text=True)
+                                f"hydra.run.dir={run_dir}"], cwd=REPO, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, sigint))
     deadline = time.time() + 120
-    while not (tmp_path / "train.csv").exists() or len(read_csv(tmp_path / "train.csv")) < 3:
+    while not (run_dir / "train.csv").exists() or len(read_csv(run_dir / "train.csv")) < 3:
         assert time.time() < deadline and process.poll() is None
         time.sleep(0.1)
+    return process
+
+
+@pytest.mark.parametrize("stop", ["SIGTERM", "SIGINT"])
+def test_repeated_stop_signals_still_end_with_a_snapshot_and_exit_75(tmp_path, stop):
+    process = start_long_run(tmp_path)
     while process.poll() is None:   # a burst, as an impatient user or a scheduler sends them
         process.send_signal(getattr(signal, stop))
         time.sleep(0.01)
@@ -182,6 +191,22 @@ def test_repeated_stop_signals_still_end_with_a_snapshot_and_exit_75(tmp_path, s
     stderr = process.stderr.read()
     assert f"Stopped by {stop}" in stderr and "Traceback" not in stderr
     assert snap.load(tmp_path / snap.SNAPSHOT_NAME)["counters"]["frame"] >= 90
+
+
+def test_a_run_started_ignoring_sigint_trains_through_it_and_still_stops_on_sigterm(tmp_path):
+    process = start_long_run(tmp_path, sigint=signal.SIG_IGN)   # as `python train.py ... &` or nohup starts it
+    episodes = len(read_csv(tmp_path / "train.csv"))
+    for _ in range(20):
+        process.send_signal(signal.SIGINT)
+        time.sleep(0.01)
+    deadline = time.time() + 120
+    while len(read_csv(tmp_path / "train.csv")) < episodes + 3:   # trains on
+        assert time.time() < deadline and process.poll() is None
+        time.sleep(0.1)
+    process.send_signal(signal.SIGTERM)
+    assert process.wait(timeout=120) == 75
+    stderr = process.stderr.read()
+    assert "Stopped by SIGTERM" in stderr and "SIGINT" not in stderr   # no snapshot or message for each SIGINT
 
 
 # ---------------------------------------------------------------------- in a training run
