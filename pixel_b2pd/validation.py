@@ -85,10 +85,15 @@ def _meaning(doc: str) -> str:
     return doc
 
 
+def _not_valid(key: str, value: Any, rule: Rule, doc: str) -> str:
+    """The sentence that says what a value of a declared option must be."""
+    return f"{key}={_shown(value)} is not valid: {key} ({_meaning(doc)}) must be {rule.describe()}."
+
+
 def _problem(key: str, value: Any, rule: Rule, doc: str) -> str | None:
     if rule.accepts(value):
         return None
-    return (f"{key}={_shown(value)} is not valid: {key} ({_meaning(doc)}) must be {rule.describe()}. "
+    return (f"{_not_valid(key, value, rule, doc)} "
             f"Set it on the command line (e.g. {key}=...) or in the yaml file that sets it.")
 
 
@@ -101,12 +106,12 @@ def _schema(node: Any) -> type | None:
     return schema if is_dataclass(schema) and isinstance(schema, type) else None
 
 
-def _declared_nodes(node: DictConfig, values: dict, prefix: str = "") -> Iterable[tuple[str, type, DictConfig, dict]]:
-    """(dotted prefix, declaration, node, resolved values) of ``node`` and of every declared node inside it."""
+def _declared_nodes(node: DictConfig, values: dict, prefix: str = "") -> Iterable[tuple[str, type, dict]]:
+    """(dotted prefix, declaration, resolved values) of ``node`` and of every declared node inside it."""
     schema = _schema(node)
     if schema is None:
         return
-    yield prefix, schema, node, values
+    yield prefix, schema, values
     for name in (spec.name for spec in fields(schema)):
         child = node._get_node(name) if name in node else None
         if isinstance(child, DictConfig) and isinstance(values.get(name), dict):
@@ -124,7 +129,7 @@ def _undeclared_key_problems(cfg: DictConfig, values: dict, overrides: Sequence[
     given = {override.lstrip("+").split("=", 1)[0]: override.split("=", 1)[1]
              for override in overrides if override.startswith("+") and "=" in override}
     problems = []
-    for prefix, schema, _, node_values in _declared_nodes(cfg, values):
+    for prefix, schema, node_values in _declared_nodes(cfg, values):
         names = [spec.name for spec in fields(schema)]
         for key in node_values:
             if key in names or key == "hydra":
@@ -143,7 +148,7 @@ def _undeclared_key_problems(cfg: DictConfig, values: dict, overrides: Sequence[
 def _range_problems(cfg: DictConfig, values: dict) -> list[str]:
     """Each declared option's value against its declared range."""
     problems = []
-    for prefix, schema, _, node_values in _declared_nodes(cfg, values):
+    for prefix, schema, node_values in _declared_nodes(cfg, values):
         for name, _, doc, rule in declared(schema):
             if rule is not None and name in node_values and \
                     (problem := _problem(f"{prefix}{name}", node_values[name], rule, doc)):
@@ -203,8 +208,7 @@ def override_message(overrides: Sequence[str]) -> str | None:
             return None
         doc, rule = ruled[leaf]
         shown = parsed[index].value() if not parsed[index].is_sweep_override() else value
-        return (f"{key}={_shown(shown)} is not valid: {key} ({_meaning(doc)}) must be {rule.describe()}. "
-                f"{NOTHING_STARTED}")
+        return f"{_not_valid(key, shown, rule, doc)} {NOTHING_STARTED}"
     paths = list(_key_paths(OmegaConf.to_container(rest)))
     leaf = key.rsplit(".", 1)[-1]
     suggestions = [path for path in paths if path.rsplit(".", 1)[-1] == leaf] or \

@@ -131,7 +131,7 @@ def test_every_option_of_every_agent_is_declared_with_its_meaning_and_its_value_
         values = OmegaConf.to_container(cfg, resolve=True)
         nodes = list(validation._declared_nodes(cfg, values))
         assert {prefix for prefix, *_ in nodes} >= {"", "task.", "obs.", "agent."}
-        for prefix, schema, _, node_values in nodes:
+        for prefix, schema, node_values in nodes:
             docs = {name: (doc, rule) for name, _, doc, rule in declared(schema)}
             assert set(node_values) == set(docs), (prefix, set(node_values) ^ set(docs))
             for name, (doc, rule) in docs.items():
