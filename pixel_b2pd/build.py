@@ -71,13 +71,15 @@ def make_replay(cfg: DictConfig, observation_shape: tuple[int, ...], observation
                         nstep=int(cfg.nstep), discount=float(cfg.discount), seed=int(cfg.seed))
 
 
-def build(cfg: DictConfig) -> RunParts:
+def build(cfg: DictConfig, *, validated: bool = False) -> RunParts:
     """Validate and resolve ``cfg`` (in place), apply its device, precision, threads and seeds, and build the run.
 
     Raises :class:`pixel_b2pd.errors.ConfigError` for a configuration that
-    :func:`pixel_b2pd.validation.validate` refuses, before anything is built.
+    :func:`pixel_b2pd.validation.validate` refuses, before anything is built;
+    ``validated``: the caller has just validated it (the Workspace does, before it takes the run directory).
     """
-    validate(cfg)
+    if not validated:
+        validate(cfg)
     # Resolved once: an unresolved ${tuned:...} is looked up again on every access (milliseconds each).
     OmegaConf.resolve(cfg)
     device = resolve_device(cfg.device)

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import torch
+from omegaconf import DictConfig
 
 from pixel_b2pd.envs.base import Env, TimeStep
 
@@ -89,6 +90,11 @@ class QBias:
         self._q_sum = self._return_sum = 0.0
         self._pairs = 0
 
+
+    @classmethod
+    def of_run(cls, agent, cfg: DictConfig) -> QBias | None:
+        """The scoring of a run's evaluations (its discount and tail weight); None with ``q_bias=false``."""
+        return cls(agent, cfg.discount, cfg.q_bias_tail_weight) if cfg.q_bias else None
     def add(self, observation: np.ndarray, action: np.ndarray, time_step: TimeStep) -> None:
         """The pair (``observation``, ``action``) and the step it led to; the episode is scored at its end."""
         self._episode.append((observation, action, time_step.reward, time_step.discount))

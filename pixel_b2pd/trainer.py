@@ -17,14 +17,16 @@ from typing import cast
 
 import numpy as np
 import psutil
+import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pixel_b2pd import provenance
 from pixel_b2pd import snapshot as snap
-from pixel_b2pd.agents.base import Batch
+from pixel_b2pd.agents.base import ActorCriticAgent, Batch
 from pixel_b2pd.build import build
-from pixel_b2pd.config import resolve_device, store_options
+from pixel_b2pd.config import store_options
 from pixel_b2pd.envs import TimeStep
+from pixel_b2pd.envs.base import Env
 from pixel_b2pd.errors import (
     INTERRUPTED_EXIT_CODE,
     LogWriteError,
@@ -40,6 +42,7 @@ from pixel_b2pd.launch import job_variant
 from pixel_b2pd.lock import RunLock
 from pixel_b2pd.logger import Logger, MeanMetrics
 from pixel_b2pd.meta import RunMeta
+from pixel_b2pd.replay import ReplayBuffer
 from pixel_b2pd.snapshot import make_run_dir
 from pixel_b2pd.validation import validate
 from pixel_b2pd.video import VideoRecorder
@@ -58,7 +61,6 @@ class Workspace:
         """Validate ``cfg`` and take ``run_dir``; ``overrides`` (the command line's) are stored for resumes."""
         validate(cfg)   # before the run directory is made or taken: a refused run leaves nothing behind
         self.sources = provenance.sources(cfg, overrides or [], provenance.choices_of(cfg))
-        OmegaConf.resolve(cfg)
         self.cfg = cfg
         # resume=<dir> continues that directory whatever Hydra's output directory is (e.g. under -m).
         self.run_dir = Path(run_dir if cfg.resume in (None, "auto") else cfg.resume)
@@ -75,9 +77,6 @@ class Workspace:
         cfg = self.cfg
         self.job_id = snap.submitit_job_id()
         resume_payload, restart_logs = snap.claim_run_dir(self.run_dir, cfg.resume, self.job_id)
-        if cfg.precision == "auto":
-            self.sources["precision"] = f"{self.sources.get('precision')}: auto, resolved for " \
-                                        f"{resolve_device(cfg.device).type}"
 
         self.counters = Counters(next_snapshot_frame=cfg.snapshot_every_frames,
                                  started_at=datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
@@ -88,9 +87,10 @@ class Workspace:
         self._eval_metrics = MeanMetrics()
         self._progress = None
 
-        self.parts = build(cfg)
-        self.device, self.agent, self.replay = self.parts.device, self.parts.agent, self.parts.replay
-        self.train_env, self.eval_env = self.parts.train_env, self.parts.eval_env
+        auto_precision = cfg.precision == "auto"
+        self.parts = build(cfg, validated=True)
+        if auto_precision:
+            self.sources["precision"] = f"{self.sources.get('precision')}: auto, resolved for {self.device.type}"
         self._report_replay_memory()
 
         self.nonfinite = NonFiniteGuard(self.agent, cfg.on_nonfinite, lambda: self.last_snapshot_frame)
@@ -135,6 +135,27 @@ class Workspace:
                 stacklevel=2,
             )
 
+    # The run's parts, as build() made them (a resume replaces the training environment).
+    @property
+    def device(self) -> torch.device:
+        return self.parts.device
+
+    @property
+    def agent(self) -> ActorCriticAgent:
+        return self.parts.agent
+
+    @property
+    def replay(self) -> ReplayBuffer:
+        return self.parts.replay
+
+    @property
+    def train_env(self) -> Env:
+        return self.parts.train_env
+
+    @property
+    def eval_env(self) -> Env:
+        return self.parts.eval_env
+
     @property
     def global_frame(self) -> int:
         return self.counters.global_step * self.cfg.action_repeat
@@ -145,7 +166,7 @@ class Workspace:
         cfg = self.cfg
         self.nonfinite.check_parameters(self.global_frame, "before an evaluation")
         start = time.time()
-        q_bias = QBias(self.agent, cfg.discount, cfg.q_bias_tail_weight) if cfg.q_bias else None
+        q_bias = QBias.of_run(self.agent, cfg)
         totals = run_episodes(
             self.agent, self.eval_env, cfg.num_eval_episodes, self.counters.global_step, video=self.video,
             video_name=f"{self.global_frame}.mp4", q_bias=q_bias,
@@ -279,7 +300,7 @@ class Workspace:
         # The simulator's own state is not in the snapshot: training restarts with a fresh episode from an
         # environment seeded by the episode count, so that it does not replay the run's first episodes.
         self.train_env.close()
-        self.train_env = self.parts.train_env = self.parts.make_env(
+        self.parts.train_env = self.parts.make_env(
             int(np.random.SeedSequence([self.cfg.seed, self.counters.global_episode]).generate_state(1)[0]))
         resolved = cast(dict, OmegaConf.to_container(self.cfg, resolve=True))   # a DictConfig's container: a dict
         changes = [c for c in snap.config_changes(payload["config"], resolved) if not c.startswith("resume:")]

@@ -178,7 +178,7 @@ def measure(cfg: DictConfig, run_dir: Path) -> dict:
     if bench.eval_episodes:
         with timed_calls(agent, "act") as act_seconds, timed_calls(parts.eval_env, "step") as env_seconds:
             start = time.perf_counter()
-            q_bias = QBias(agent, cfg.discount, cfg.q_bias_tail_weight) if cfg.q_bias else None   # as the trainer
+            q_bias = QBias.of_run(agent, cfg)   # as the trainer scores its evaluations
             run_episodes(agent, parts.eval_env, bench.eval_episodes, loop.step, q_bias=q_bias)
             if q_bias is not None:
                 q_bias.result()
