@@ -67,6 +67,20 @@ def test_curves_one_png_and_pdf_per_task_with_a_band_per_agent_and_the_reference
     assert len(ax.collections) == 3, "a band per curve"
 
 
+def test_a_reference_named_after_a_run_label_takes_its_colour_and_a_style_of_its_own(sweep):
+    reference = pd.DataFrame({"agent": ["drqv2 [paper]"] * 2 + ["drqv2 [rerun]"] * 2 + ["other"] * 2,
+                              "task": "walker_walk", "seed": 1, "frame": [0, 1000] * 3,
+                              "episode_reward": [0.0, 1.0] * 3})
+    runs = find_runs([sweep])
+    ax = curves.task_figure(runs, "walker_walk", references=[reference]).axes[0]
+    by_label = {line.get_label(): line for line in ax.lines}
+    run_colour = by_label["drqv2 (n=3)"].get_color()
+    paper, rerun = by_label["drqv2 [paper] (reference, n=1)"], by_label["drqv2 [rerun] (reference, n=1)"]
+    assert paper.get_color() == rerun.get_color() == run_colour
+    assert paper.get_linestyle() != rerun.get_linestyle() and "-" != paper.get_linestyle()
+    assert by_label["other (reference, n=1)"].get_color() == "0.3"
+
+
 def test_reference_without_the_drqv2_columns_is_refused(tmp_path, sweep, capsys):
     bad = tmp_path / "bad.csv"
     pd.DataFrame({"step": [0], "return": [1.0]}).to_csv(bad)

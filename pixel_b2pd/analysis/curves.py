@@ -6,7 +6,8 @@ each run's last N evaluations before the runs are averaged (uniform, trailing
 smoothing: no point sees the future). ``--reference`` overlays published
 curves in DrQ-v2's curves CSV format (columns agent, task, seed, frame,
 episode_reward), dashed, labelled "<agent> (reference)", cut to the frames the
-runs cover.
+runs cover; a reference whose agent's first word is a run label's (``td3 [its
+paper]``) takes that label's colour, any other is grey.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from pixel_b2pd.analysis.runs import RunSet
 
 REFERENCE_COLUMNS = ("agent", "task", "seed", "frame", "episode_reward")
 FIGSIZE = (5.0, 4.0)
+# A reference is dashed; several in one colour take the next style.
+REFERENCE_STYLES = ("--", ":", "-.")
 
 
 class ReferenceError(ValueError):
@@ -41,6 +44,12 @@ def read_reference(path: Path) -> pd.DataFrame:
     return frame
 
 
+def reference_colour(agent: str, palette: dict[str, tuple]) -> tuple | str:
+    """The colour of the run label a reference names first ("td3 [its paper]" is drawn in td3's), else grey."""
+    name = agent.split()[0] if agent.split() else agent
+    return palette.get(name, "0.3")
+
+
 def task_figure(runset: RunSet, row: str, window: int = 1, references: Sequence[pd.DataFrame] = ()):
     """The learning curves of one table row (task): a band per agent, then the references' bands."""
     palette = colours(runset.labels)
@@ -53,11 +62,15 @@ def task_figure(runset: RunSet, row: str, window: int = 1, references: Sequence[
             band = mean_band([run.eval.set_index("frame")["episode_reward"] for run in runs], window)
             plot_band(ax, band, f"{label} (n={len(runs)})", palette[label])
             last_frame = max(last_frame, band.index.max())
+    styles: dict[str, int] = {}
     for reference in references:
         rows = reference[(reference["task"] == task) & (reference["frame"] <= last_frame)]
-        for agent, curves in rows.groupby("agent"):
+        for agent, curves in rows.groupby("agent", sort=False):
             seeds = [c.set_index("frame")["episode_reward"] for _, c in curves.groupby("seed")]
-            plot_band(ax, mean_band(seeds, window), f"{agent} (reference, n={len(seeds)})", "0.3", "--")
+            colour = reference_colour(str(agent), palette)
+            style = REFERENCE_STYLES[styles.setdefault(str(colour), 0) % len(REFERENCE_STYLES)]
+            styles[str(colour)] += 1
+            plot_band(ax, mean_band(seeds, window), f"{agent} (reference, n={len(seeds)})", colour, style)
     ax.set_title(row)
     ax.set_ylabel("episode return")
     frames_formatter(ax)

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Regenerates the learning tables (printed, Markdown) and figures (figures/) of docs/results/baselines/README.md
+# from the run logs committed under runs/ and the authors' curves in published_curves.csv (made by published.py).
+# Usage: bash report.sh
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+R="$here/runs"
+cd "$here/../../.."
+analysis() { python -m pixel_b2pd.analysis "$@"; }
+family() { for agent in "$@"; do for task in halfcheetah hopper; do
+  [ -d "$R/$task/$agent" ] && echo "$R/$task/$agent"; done; done; }
+
+echo "### Return at 100k steps (the last evaluation)"
+analysis table "$R" --labels folder --last 1 --no-aggregates
+echo "### Mean return over the 11 evaluations from 0 to 100k steps (how early it learns)"
+analysis table "$R" --labels folder --last 11 --no-aggregates
+for task in halfcheetah hopper; do
+  echo "### $task: diagnostics, averaged over the updates between 95k and 100k steps"
+  analysis table "$R/$task" --labels folder --last 1 --decimals 3 \
+      --column critic_q1,q_bias,actor_std,alpha,icm_intrinsic_reward,bac_exploit_gap,alh_hypothesis_norm,anchor_positive_frac
+done
+# Two figures per task, each family against the authors' curves of its members.
+mapfile -t td3_family < <(family ddpg td3 nnac alh b2pd_td3)
+mapfile -t sac_family < <(family sac icm bac b2pd_sac)
+if [ ${#td3_family[@]} -gt 0 ]; then
+  analysis curves "${td3_family[@]}" --labels folder --reference "$here/published_curves.csv" \
+      --out "$here/figures/td3_family" > /dev/null
+fi
+if [ ${#sac_family[@]} -gt 0 ]; then
+  analysis curves "${sac_family[@]}" --labels folder --out "$here/figures/sac_family" > /dev/null
+fi
