@@ -23,9 +23,17 @@ def train(run_dir, *overrides):
     return workspace
 
 
+@pytest.fixture(scope="module")
+def trained_once(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("trained")
+    train(run_dir)
+    return run_dir
+
+
 @pytest.fixture
-def finished(tmp_path):
-    train(tmp_path)
+def finished(trained_once, tmp_path):
+    """A finished run of its own for each test: a copy of one trained run (a run is a folder of files)."""
+    shutil.copytree(trained_once, tmp_path, dirs_exist_ok=True)
     return tmp_path
 
 
