@@ -8,7 +8,8 @@
 # skipped and the others continue from their snapshots (resume=auto), so a stopped stage resumes by running
 # the same command again, and raising "frames:" extends the finished runs.
 # Environment: JOBS (runs at a time, default 2), MATCH (a glob; only configurations whose name matches run,
-# default all), e.g. MATCH='hopper/*' JOBS=1 to keep one core free or to split a stage between two queues.
+# default all), e.g. MATCH='hopper/*' JOBS=1 to keep one core free or to split a stage between two queues;
+# DRY_RUN=1 prints each run's command instead of running it.
 set -euo pipefail
 stage=${1:?usage: study.sh STAGE_FILE OUT_DIR [SEEDS...]}
 out=${2:?usage: study.sh STAGE_FILE OUT_DIR [SEEDS...]}
@@ -37,4 +38,4 @@ for seed in $seeds; do
     [ -f "$dir/eval.csv" ] && grep -q "^$frames," "$dir/eval.csv" && continue
     echo "mkdir -p $dir && python train.py $common num_train_frames=$frames seed=$seed $overrides resume=auto hydra.run.dir=$dir >> $dir.log 2>&1"
   done
-done | xargs -P "${JOBS:-2}" -I{} bash -c "{}"
+done | if [ -n "${DRY_RUN:-}" ]; then cat; else xargs -P "${JOBS:-2}" -I{} bash -c "{}"; fi

@@ -1,0 +1,58 @@
+"""Every run list under docs/results (the study's stages, the baselines' runs) expands, through the runner's
+dry run, into train.py commands whose configurations compose and validate: a typo there would otherwise show
+only once a queue of CPU-hours reaches that line."""
+
+import shlex
+import subprocess
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from conftest import REPO
+from pixel_b2pd.validation import validate
+
+RUNNER = REPO / "docs" / "results" / "b2pd_study" / "study.sh"
+RUN_LISTS = sorted(path for path in (REPO / "docs" / "results").rglob("*.txt")
+                   if any(line.startswith("frames:") for line in path.read_text().splitlines()))
+
+
+def dry_run(run_list: Path, out: Path, *seeds: str) -> list[list[str]]:
+    """The overrides of each command the runner would start, in its order."""
+    printed = subprocess.run(["bash", str(RUNNER), str(run_list), str(out), *seeds],
+                             env={"DRY_RUN": "1", "PATH": "/usr/bin:/bin"}, capture_output=True, text=True,
+                             check=True).stdout.splitlines()
+    commands = [shlex.split(line.split("python train.py ", 1)[1].split(" >> ", 1)[0]) for line in printed]
+    return [[arg for arg in command if not arg.startswith("hydra.")] for command in commands]
+
+
+def test_the_run_lists_are_found():
+    names = {path.relative_to(REPO / "docs" / "results").as_posix() for path in RUN_LISTS}
+    assert {"baselines/runs.txt", "b2pd_study/stage1.txt", "b2pd_study/stage2.txt"} <= names
+
+
+@pytest.mark.slow   # Hydra composes each configuration in about 0.2 s
+@pytest.mark.parametrize("run_list", RUN_LISTS, ids=lambda path: path.relative_to(REPO).as_posix())
+def test_every_run_of_a_run_list_composes_and_validates(run_list, tmp_path):
+    configurations = [line.split()[0] for line in run_list.read_text().splitlines()
+                      if line.strip() and not line.startswith(("#", "common:", "frames:", "set "))]
+    commands = dry_run(run_list, tmp_path, "1")
+    assert len(commands) == len(configurations), "one command per configuration and seed"
+    with initialize_config_dir(str(REPO / "cfgs"), version_base="1.3"):
+        for overrides in commands:
+            assert not any("$" in arg for arg in overrides), f"an undefined variable in {overrides}"
+            validate(compose("config", overrides=overrides), overrides)
+
+
+def test_the_runner_skips_a_finished_run_and_gives_each_seed_its_own_folder(tmp_path):
+    run_list = tmp_path / "runs.txt"
+    run_list.write_text("common: obs=state\nframes: 2000\nset small agent.hidden_dim=32\n"
+                        "toy/sac task=toy agent=sac $small\ntoy/td3 task=toy agent=td3\n")
+    finished = tmp_path / "out" / "toy" / "sac" / "s1"
+    finished.mkdir(parents=True)
+    (finished / "eval.csv").write_text("frame,episode_reward\n0,1.0\n2000,3.0\n")
+    commands = dry_run(run_list, tmp_path / "out", "1", "2")
+    assert commands == [["obs=state", "num_train_frames=2000", "seed=1", "task=toy", "agent=td3", "resume=auto"],
+                        ["obs=state", "num_train_frames=2000", "seed=2", "task=toy", "agent=sac",
+                         "agent.hidden_dim=32", "resume=auto"],
+                        ["obs=state", "num_train_frames=2000", "seed=2", "task=toy", "agent=td3", "resume=auto"]]
