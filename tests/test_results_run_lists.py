@@ -56,3 +56,13 @@ def test_the_runner_skips_a_finished_run_and_gives_each_seed_its_own_folder(tmp_
                         ["obs=state", "num_train_frames=2000", "seed=2", "task=toy", "agent=sac",
                          "agent.hidden_dim=32", "resume=auto"],
                         ["obs=state", "num_train_frames=2000", "seed=2", "task=toy", "agent=td3", "resume=auto"]]
+
+
+@pytest.mark.skipif(not (REPO / ".git").exists(), reason="needs the repository's git checkout")
+@pytest.mark.parametrize("path", ["baselines/runs/hopper/td3/s1/eval.csv", "b2pd_study/stage2/hopper/sac/s1/train.csv",
+                                  "any_study/runs/toy/sac/s3/config.yaml"])
+def test_the_logs_behind_the_results_are_not_ignored_by_git(path):
+    # "runs/" is ignored everywhere else (train.py's default output); a log left out here is a table no one can
+    # regenerate from a clone.
+    ignored = subprocess.run(["git", "check-ignore", "-q", f"docs/results/{path}"], cwd=REPO)
+    assert ignored.returncode == 1, f"git ignores docs/results/{path}"
