@@ -46,8 +46,7 @@ def read_reference(path: Path) -> pd.DataFrame:
 
 def reference_colour(agent: str, palette: dict[str, tuple]) -> tuple | str:
     """The colour of the run label a reference names first ("td3 [its paper]" is drawn in td3's), else grey."""
-    name = agent.split()[0] if agent.split() else agent
-    return palette.get(name, "0.3")
+    return palette.get(agent.split(maxsplit=1)[0] if agent.strip() else agent, "0.3")
 
 
 def task_figure(runset: RunSet, row: str, window: int = 1, references: Sequence[pd.DataFrame] = ()):

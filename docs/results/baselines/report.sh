@@ -19,13 +19,9 @@ for task in halfcheetah hopper; do
   analysis table "$R/$task" --labels folder --last 1 --decimals 3 \
       --column critic_q1,q_bias,actor_std,alpha,icm_intrinsic_reward,bac_exploit_gap,alh_hypothesis_norm,anchor_positive_frac
 done
-# Two figures per task, each family against the authors' curves of its members.
-mapfile -t td3_family < <(family ddpg td3 nnac alh b2pd_td3)
-mapfile -t sac_family < <(family sac icm bac b2pd_sac)
-if [ ${#td3_family[@]} -gt 0 ]; then
-  analysis curves "${td3_family[@]}" --labels folder --reference "$here/published_curves.csv" \
-      --out "$here/figures/td3_family" > /dev/null
-fi
-if [ ${#sac_family[@]} -gt 0 ]; then
-  analysis curves "${sac_family[@]}" --labels folder --out "$here/figures/sac_family" > /dev/null
-fi
+# Two figures per task, each family (here: its runs' folders) in figures/<family>/, the TD3 family against the
+# authors' curves of its members.
+plot_family() { local out=$1; shift; mapfile -t dirs < <(family "$@")
+  if [ ${#dirs[@]} -gt 0 ]; then analysis curves "${dirs[@]}" --labels folder "${extra[@]}" --out "$here/figures/$out" > /dev/null; fi; }
+extra=(--reference "$here/published_curves.csv"); plot_family td3_family ddpg td3 nnac alh b2pd_td3
+extra=(); plot_family sac_family sac icm bac b2pd_sac
