@@ -36,8 +36,9 @@ def test_the_run_lists_are_found():
 def test_every_run_of_a_run_list_composes_and_validates(run_list, tmp_path):
     configurations = [line.split()[0] for line in run_list.read_text().splitlines()
                       if line.strip() and not line.startswith(("#", "common:", "frames:", "set "))]
-    commands = dry_run(run_list, tmp_path, "1")
+    commands = dry_run(run_list, tmp_path / "out", "1")
     assert len(commands) == len(configurations), "one command per configuration and seed"
+    assert not (tmp_path / "out").exists(), "a dry run creates nothing"
     with initialize_config_dir(str(REPO / "cfgs"), version_base="1.3"):
         for overrides in commands:
             assert not any("$" in arg for arg in overrides), f"an undefined variable in {overrides}"

@@ -9,7 +9,7 @@
 # the same command again, and raising "frames:" extends the finished runs.
 # Environment: JOBS (runs at a time, default 2), MATCH (a glob; only configurations whose name matches run,
 # default all), e.g. MATCH='hopper/*' JOBS=1 to keep one core free or to split a stage between two queues;
-# DRY_RUN=1 prints each run's command instead of running it.
+# DRY_RUN=1 prints each run's command instead of running it, and creates nothing.
 set -euo pipefail
 stage=${1:?usage: study.sh STAGE_FILE OUT_DIR [SEEDS...]}
 out=${2:?usage: study.sh STAGE_FILE OUT_DIR [SEEDS...]}
@@ -29,7 +29,6 @@ while read -r first rest; do
 done < "$stage"
 [ -n "$frames" ] || { echo "$stage has no 'frames:' line" >&2; exit 2; }
 cd "$(dirname "$0")/../../.."
-mkdir -p "$out"
 for seed in $seeds; do
   for config in "${configs[@]}"; do
     read -r name overrides <<<"$config"
