@@ -63,11 +63,15 @@ def file_stem(text: str) -> str:
 
 
 def save(fig, out_dir: Path, stem: str) -> list[Path]:
-    """``<stem>.png`` and ``<stem>.pdf`` in ``out_dir``, at the figure's own size."""
+    """``<stem>.png`` and ``<stem>.pdf`` in ``out_dir``, at the figure's own size.
+
+    The PDF carries no creation date, so a figure regenerated from the same logs is the same file and a
+    commit shows only the figures whose data changed.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.pdf"]
     for path in paths:
-        fig.savefig(path, dpi=DPI)
+        fig.savefig(path, dpi=DPI, metadata={"CreationDate": None} if path.suffix == ".pdf" else None)
     plt.close(fig)
     return paths
 
