@@ -59,6 +59,23 @@ def test_the_runner_skips_a_finished_run_and_gives_each_seed_its_own_folder(tmp_
                         ["obs=state", "num_train_frames=2000", "seed=2", "task=toy", "agent=td3", "resume=auto"]]
 
 
+def test_the_runner_hands_train_py_quoted_overrides_intact(tmp_path):
+    # A stand-in for python on PATH records the arguments each run is started with.
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "python").write_text('#!/bin/sh\nprintf "%s\\n" "$@"\n')
+    (bin_dir / "python").chmod(0o755)
+    run_list = tmp_path / "runs.txt"
+    run_list.write_text("common: obs=pixels \"agent.stddev_schedule='linear(1.0,0.1,10000)'\"\nframes: 2000\n"
+                        "toy/drqv2 task=toy agent=drqv2\n")
+    out = tmp_path / "out"
+    subprocess.run(["bash", str(RUNNER), str(run_list), str(out), "1"], env={"PATH": f"{bin_dir}:/usr/bin:/bin"},
+                   check=True, capture_output=True, text=True)
+    started = (out / "toy" / "drqv2" / "s1.log").read_text().splitlines()
+    assert started[1:] == dry_run(run_list, tmp_path / "dry", "1")[0] + [f"hydra.run.dir={out}/toy/drqv2/s1"]
+    assert "agent.stddev_schedule='linear(1.0,0.1,10000)'" in started
+
+
 @pytest.mark.skipif(not (REPO / ".git").exists(), reason="needs the repository's git checkout")
 @pytest.mark.parametrize("path", ["baselines/runs/hopper/td3/s1/eval.csv", "b2pd_study/stage2/hopper/sac/s1/train.csv",
                                   "any_study/runs/toy/sac/s3/config.yaml"])

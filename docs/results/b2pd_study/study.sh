@@ -37,4 +37,5 @@ for seed in $seeds; do
     [ -f "$dir/eval.csv" ] && grep -q "^$frames," "$dir/eval.csv" && continue
     echo "mkdir -p $dir && python train.py $common num_train_frames=$frames seed=$seed $overrides resume=auto hydra.run.dir=$dir >> $dir.log 2>&1"
   done
-done | if [ -n "${DRY_RUN:-}" ]; then cat; else xargs -P "${JOBS:-2}" -I{} bash -c "{}"; fi
+# One command per line, its quotes left for bash to read: without -d, xargs would strip them itself.
+done | if [ -n "${DRY_RUN:-}" ]; then cat; else xargs -d '\n' -P "${JOBS:-2}" -I{} bash -c "{}"; fi
