@@ -147,14 +147,15 @@ class TrajectoryRecorder:
     """Saves ``episodes`` episodes of states at each checkpoint frame to ``<run_dir>/trajectories/``.
 
     Each file ``frame_<checkpoint>.npz`` holds ``states`` (all visited states,
-    the initial one of each episode included), ``episode`` (the episode index
+    the initial one of each episode included, as the simulator's state vectors
+    whatever the agent observes: the toy task's positions, from pixels too), ``episode`` (the episode index
     of each state), ``rewards`` (per episode, summed), ``frame``, ``step`` and
     ``policy``.
     """
 
     def __init__(self, run_dir: Path, checkpoints, episodes: int, policy: str,
                  make_env: Callable[[int], Env], seed: int, start_frame: int, resumed: bool):
-        checkpoints = sorted(int(c) for c in checkpoints or ())   # validated: frames, and only with obs=state
+        checkpoints = sorted(int(c) for c in checkpoints or ())   # validated: frames
         self.folder = Path(run_dir) / "trajectories"
         self.episodes = episodes
         self.policy = policy
@@ -171,19 +172,19 @@ class TrajectoryRecorder:
         self.pending = [c for c in self.pending if c > frame]
         env = self.make_env(self.seed + TRAJECTORY_SEED_OFFSET + checkpoint)
         numpy_state = np.random.get_state()
-        states: list[np.ndarray | None] = []
+        states: list[np.ndarray] = []
         episode_index: list[int] = []
         returns: list[float] = []
         devices = [agent.device] if agent.device.type == "cuda" else []
         with torch.random.fork_rng(devices=devices):
             for episode in range(self.episodes):
                 time_step = env.reset()
-                states.append(time_step.observation)
+                states.append(env.state())
                 total = 0.0
                 while not time_step.last:
                     action = agent.act(time_step.observation, step, eval_mode=self.policy == "eval")
                     time_step = env.step(action)
-                    states.append(time_step.observation)
+                    states.append(env.state())
                     total += time_step.reward
                 episode_index += [episode] * (len(states) - len(episode_index))
                 returns.append(total)

@@ -483,8 +483,8 @@ class RunOptions:
     q_bias_tail_weight: float = option(0.05, "pairs of a time-limited episode whose unseen future weighs more than "
                                        "this (gamma^steps_left) are left out of q_bias", Real(gt=0, max=1))
     trajectory_checkpoints: list[int] = option(
-        [], "the frames at which the toy figure's episodes are recorded; obs=state only, trajectory_episodes "
-        "episodes each, to <run dir>/trajectories/frame_<frame>.npz (the paper's: "
+        [], "the frames at which the toy figure's episodes are recorded (the simulator's states, from "
+        "pixels too), trajectory_episodes episodes each, to <run dir>/trajectories/frame_<frame>.npz (the paper's: "
         "[30000,50000,100000,150000,200000])", FrameList())
     trajectory_episodes: int = option(100, "episodes recorded at each trajectory checkpoint", Integer(min=1))
     trajectory_policy: str = option("explore", "the recorded episodes' policy: explore (sampling as in training) "

@@ -259,10 +259,6 @@ def _cross_option_problems(values: dict) -> list[str]:
             f"side, and below {MIN_VIDEO_SIZE} pixels a video shows nothing. Use an even video_size >= "
             f"{MIN_VIDEO_SIZE} (e.g. "
             f"video_size={max(MIN_VIDEO_SIZE, values['video_size'] + values['video_size'] % 2)}).")
-    if values.get("trajectory_checkpoints") and values.get("obs", {}).get("type") != "state":
-        problems.append(
-            "trajectory_checkpoints records the states visited, which are the observations only with obs=state: "
-            "run the toy figure's agents with obs=state, or set trajectory_checkpoints=[].")
     for name, why in (("icm", "ICM's curiosity bonus predicts one step (from s and a to s')"),
                       ("nnac", "NNAC's nearest-neighbour values chain one-step transitions")):
         if values.get("agent", {}).get(name) and _ints(values, "nstep") and values["nstep"] != 1:

@@ -1,6 +1,7 @@
 """The shared wrappers on any simulator: action scaling, time limit, action repeat, frame stacking of vectors."""
 
 import numpy as np
+import pytest
 
 from pixel_b2pd.envs import make_env
 from pixel_b2pd.envs.base import ActionRepeat, TimeLimit, TimeStep, rescale_action
@@ -71,6 +72,25 @@ def test_dmc_pixels_render_once_per_agent_step(monkeypatch):
     for _ in range(5):
         env.step(np.zeros(1, np.float32))
     assert len(rendered) == 1 + 5
+
+
+@pytest.mark.parametrize("suite, name", [("dmc", "cartpole_swingup"), ("toy", "toy")])
+def test_state_is_what_obs_state_observes_whatever_the_observation_type(suite, name, monkeypatch):
+    from pixel_b2pd.envs.dmc import DMCEnv
+
+    monkeypatch.setattr(DMCEnv, "render", lambda self, size: np.zeros((size, size, 3), np.uint8))
+    pixels = make_env(suite, name, "pixels", seed=0, action_repeat=2, frame_stack=3, render_size=16)
+    states = make_env(suite, name, "state", seed=0, action_repeat=2, frame_stack=1, render_size=16)
+    pixel_step, state_step = pixels.reset(), states.reset()
+    start = pixels.state()
+    actions = np.random.default_rng(0).uniform(-1, 1, (4, *pixels.action_shape)).astype(np.float32)
+    for action in actions:
+        assert pixel_step.observation.shape == (9, 16, 16)
+        assert pixels.state().dtype == np.float32
+        np.testing.assert_array_equal(pixels.state(), state_step.observation)
+        np.testing.assert_array_equal(states.state(), state_step.observation)
+        pixel_step, state_step = pixels.step(action), states.step(action)
+    assert not np.array_equal(pixels.state(), start), "the actions moved the simulator"
 
 
 def test_frame_stack_concatenates_state_vectors_and_replay_rebuilds_them():

@@ -9,6 +9,7 @@ from conftest import TINY, compose_config, read_csv, run_train
 from pixel_b2pd.analysis.runs import find_runs
 from pixel_b2pd.analysis.toy_heatmap import write_toy_heatmap
 from pixel_b2pd.config import make_agent
+from pixel_b2pd.envs import make_env
 from pixel_b2pd.envs.base import TimeStep
 from pixel_b2pd.errors import ConfigError
 from pixel_b2pd.evaluation import QBias, TrajectoryRecorder, run_episodes
@@ -97,6 +98,31 @@ def test_trajectories_at_checkpoints_leave_the_training_run_unchanged(tmp_path):
     # ... and the toy figure reads them back.
     paths = write_toy_heatmap(find_runs([with_trajectories]), tmp_path / "figs", checkpoints=(0, 90))
     assert [p.name for p in paths] == ["toy_heatmap.png", "toy_heatmap.pdf"]
+
+
+class SteadyPixelAgent:
+    """Acts (0.5, 0.5) from 3 stacked 16x16 frames, which it checks it is given."""
+
+    device = torch.device("cpu")
+
+    def act(self, observation, step, eval_mode):
+        assert observation.shape == (9, 16, 16) and observation.dtype == np.uint8
+        return np.full(2, 0.5, np.float32)
+
+
+def test_trajectories_of_a_pixel_agent_are_the_toy_tasks_positions(tmp_path):
+    def make_pixel_env(seed):
+        return make_env("toy", "toy", "pixels", seed=seed, action_repeat=1, frame_stack=3, render_size=16,
+                        max_episode_frames=20)
+
+    recorder = TrajectoryRecorder(tmp_path, [0], 2, "eval", make_env=make_pixel_env, seed=1, start_frame=0,
+                                  resumed=False)
+    with np.load(recorder.record(SteadyPixelAgent(), 0, 0)) as data:
+        states, episode = data["states"], data["episode"]
+    assert states.shape == (2 * 21, 2) and np.array_equal(np.bincount(episode), [21, 21])
+    for one in (states[episode == 0], states[episode == 1]):
+        assert np.abs(one[0] - 0.5).max() <= 0.1, "each episode starts near (0.5, 0.5)"
+        np.testing.assert_allclose(np.diff(one, axis=0), 0.05, atol=1e-6)   # 0.1 * 0.5 per step
 
 
 def test_trajectory_checkpoints_are_recorded_in_frame_order(tmp_path):

@@ -65,7 +65,6 @@ def problems(*overrides: str, base=STATE) -> str:
     (["agent=sac", "agent.log_std_bounds=[2,-5]"], ["agent.log_std_bounds=[2.0, -5.0]", "low < high"]),
     (["trajectory_checkpoints=5"], ["trajectory_checkpoints=5", "a list of frames"]),
     (["trajectory_checkpoints=[soon]"], ["trajectory_checkpoints=['soon']", "a list of frames"]),
-    (["obs=pixels", "trajectory_checkpoints=[0]"], ["only with obs=state"]),
     (["agent=icm", "obs=state", "nstep=3"], ["nstep=3", "predicts one step", "nstep=1"]),
     (["agent=nnac", "obs=state", "nstep=3"], ["nstep=3", "chain one-step transitions", "nstep=1"]),
     (["agent=nnac", "obs=pixels"], ["NNAC searches the stored states", "obs=state"]),

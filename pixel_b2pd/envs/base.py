@@ -55,6 +55,10 @@ class Env(Protocol):
         """The observation of the current state (after a step taken with ``observe=False``)."""
         ...
 
+    def state(self) -> np.ndarray:
+        """The simulator's flat float32 state, what ``obs=state`` observes, whatever the observation type."""
+        ...
+
     def render(self, size: int) -> np.ndarray:
         """An ``(size, size, 3)`` uint8 RGB image of the current state, for videos."""
         ...
@@ -77,6 +81,9 @@ class Wrapper:
 
     def render(self, size: int) -> np.ndarray:
         return self.env.render(size)
+
+    def state(self) -> np.ndarray:
+        return self.env.state()
 
     def close(self) -> None:
         self.env.close()

@@ -53,6 +53,9 @@ class DMCEnv:
     def observe(self) -> np.ndarray:
         if self._obs_type == "pixels":
             return self.render(self._render_size).transpose(2, 0, 1).copy()
+        return self.state()
+
+    def state(self) -> np.ndarray:
         return np.concatenate(
             [np.asarray(v, dtype=np.float32).ravel() for v in self._dm_time_step.observation.values()]
         )

@@ -86,6 +86,9 @@ class GymEnv:
     def observe(self) -> np.ndarray:
         if self._obs_type == "pixels":
             return self.render(self._render_size).transpose(2, 0, 1).copy()
+        return self.state()
+
+    def state(self) -> np.ndarray:
         return np.asarray(self._observation, dtype=np.float32).ravel()
 
     def reset(self) -> TimeStep:
