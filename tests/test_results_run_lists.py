@@ -59,6 +59,20 @@ def test_the_runner_skips_a_finished_run_and_gives_each_seed_its_own_folder(tmp_
                         ["obs=state", "num_train_frames=2000", "seed=2", "task=toy", "agent=td3", "resume=auto"]]
 
 
+def test_the_runners_status_shows_each_runs_last_evaluation(tmp_path):
+    run_list = tmp_path / "runs.txt"
+    run_list.write_text("common: obs=state\nframes: 2000\ntoy/sac task=toy agent=sac\ntoy/td3 task=toy agent=td3\n")
+    header = "frame,step,episode,episode_reward,episode_length\n"
+    for name, rows in (("sac", "0,0,0,1.25,60\n2000,2000,3,7.5,60\n"), ("td3", "0,0,0,2.0,60\n1000,1000,1,3.0,60\n")):
+        (tmp_path / "out" / "toy" / name / "s1").mkdir(parents=True)
+        (tmp_path / "out" / "toy" / name / "s1" / "eval.csv").write_text(header + rows)
+    printed = subprocess.run(["bash", str(RUNNER), str(run_list), str(tmp_path / "out"), "1", "2"],
+                             env={"STATUS": "1", "PATH": "/usr/bin:/bin"}, capture_output=True, text=True,
+                             check=True).stdout.splitlines()
+    assert printed == ["toy/sac s1 2000 7.5 done", "toy/td3 s1 1000 3.0 partial", "toy/sac s2 - - not started",
+                       "toy/td3 s2 - - not started"]
+
+
 def test_the_runner_hands_train_py_quoted_overrides_intact(tmp_path):
     # A stand-in for python on PATH records the arguments each run is started with.
     bin_dir = tmp_path / "bin"

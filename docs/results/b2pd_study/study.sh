@@ -9,7 +9,8 @@
 # the same command again, and raising "frames:" extends the finished runs.
 # Environment: JOBS (runs at a time, default 2), MATCH (a glob; only configurations whose name matches run,
 # default all), e.g. MATCH='hopper/*' JOBS=1 to keep one core free or to split a stage between two queues;
-# DRY_RUN=1 prints each run's command instead of running it, and creates nothing.
+# DRY_RUN=1 prints each run's command instead of running it, and creates nothing; STATUS=1 prints, instead, each
+# run's progress: name, seed, the last evaluation's frame and return, and done / partial / not started.
 set -euo pipefail
 stage=${1:?usage: study.sh STAGE_FILE OUT_DIR [SEEDS...]}
 out=${2:?usage: study.sh STAGE_FILE OUT_DIR [SEEDS...]}
@@ -34,8 +35,17 @@ for seed in $seeds; do
     read -r name overrides <<<"$config"
     [[ "$name" == ${MATCH:-*} ]] || continue
     dir="$out/$name/s$seed"
+    if [ -n "${STATUS:-}" ]; then
+      if [ -s "$dir/eval.csv" ] && [ "$(wc -l < "$dir/eval.csv")" -gt 1 ]; then
+        awk -F, -v run="$name s$seed" -v budget="$frames" 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "episode_reward") r = i }
+          END { printf "%s %s %.1f %s\n", run, $1, $r, ($1 >= budget ? "done" : "partial") }' "$dir/eval.csv"
+      else
+        echo "$name s$seed - - not started"
+      fi
+      continue
+    fi
     [ -f "$dir/eval.csv" ] && grep -q "^$frames," "$dir/eval.csv" && continue
     echo "mkdir -p $dir && python train.py $common num_train_frames=$frames seed=$seed $overrides resume=auto hydra.run.dir=$dir >> $dir.log 2>&1"
   done
 # One command per line, its quotes left for bash to read: without -d, xargs would strip them itself.
-done | if [ -n "${DRY_RUN:-}" ]; then cat; else xargs -d '\n' -P "${JOBS:-2}" -I{} bash -c "{}"; fi
+done | if [ -n "${DRY_RUN:-}${STATUS:-}" ]; then cat; else xargs -d '\n' -P "${JOBS:-2}" -I{} bash -c "{}"; fi
