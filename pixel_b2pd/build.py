@@ -11,6 +11,7 @@ and replay first); the benchmarks use the parts alone.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -18,7 +19,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from pixel_b2pd.config import make_agent, resolve_device, resolve_precision
+from pixel_b2pd.config import make_agent, native_bf16, resolve_device, resolve_precision
 from pixel_b2pd.envs import make_env, rendering
 from pixel_b2pd.envs.base import Env
 from pixel_b2pd.launch import configure_torch_threads
@@ -84,6 +85,12 @@ def build(cfg: DictConfig, *, validated: bool = False) -> RunParts:
     OmegaConf.resolve(cfg)
     device = resolve_device(cfg.device)
     cfg.precision = resolve_precision(cfg.precision, device)   # config.yaml and meta.json record which
+    if cfg.precision == "bf16" and not native_bf16(device):
+        warnings.warn(
+            f"precision=bf16 on a {device.type} without native bfloat16 arithmetic (on CPUs: AMX or AVX512-BF16): "
+            "PyTorch emulates it, and convolutions fall back to its slow reference kernels (a DrQ-v2 update "
+            "from 32x32 pixels took 25 times as long as in fp32 on an AVX2 CPU). Use precision=auto, which "
+            "picks fp32 here, unless the run is meant to measure bf16 itself.", stacklevel=2)
     if device.type == "cuda":
         torch.backends.cudnn.benchmark = True   # fixed input shapes: let cuDNN pick its fastest convolutions
     configure_torch_threads(cfg.torch_threads)

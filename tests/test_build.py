@@ -39,6 +39,18 @@ def test_two_builds_of_one_configuration_are_the_same_run():
     assert not torch.equal(next(iter(first.agent.parameters())), next(iter(other.agent.parameters())))
 
 
+@pytest.mark.parametrize("native", [False, True])
+def test_bf16_without_native_bfloat16_is_built_with_a_warning_that_says_what_to_use(monkeypatch, recwarn, native):
+    monkeypatch.setattr(build_module, "native_bf16", lambda device: native)
+    for precision in ("fp32", "bf16"):
+        build(compose_config(*STATE_TINY, f"precision={precision}")).close()
+    slow = [str(w.message) for w in recwarn if "precision=bf16" in str(w.message)]
+    if native:
+        assert slow == []
+    else:
+        assert len(slow) == 1 and "Use precision=auto" in slow[0] and "emulates" in slow[0]
+
+
 def test_an_invalid_configuration_builds_nothing(monkeypatch):
     def unexpected(*args, **kwargs):
         raise AssertionError("an environment was built for an invalid configuration")
