@@ -89,7 +89,7 @@ def build(cfg: DictConfig, *, validated: bool = False) -> RunParts:
         warnings.warn(
             f"precision=bf16 on a {device.type} without native bfloat16 arithmetic (on CPUs: AMX or AVX512-BF16): "
             "PyTorch emulates it, and convolutions fall back to its slow reference kernels (a DrQ-v2 update "
-            "from 32x32 pixels took 25 times as long as in fp32 on an AVX2 CPU). Use precision=auto, which "
+            "from 32x32 pixels took 20 times as long as in fp32 on an AVX2 CPU). Use precision=auto, which "
             "picks fp32 here, unless the run is meant to measure bf16 itself.", stacklevel=2)
     if device.type == "cuda":
         torch.backends.cudnn.benchmark = True   # fixed input shapes: let cuDNN pick its fastest convolutions
