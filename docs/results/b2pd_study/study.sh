@@ -35,16 +35,19 @@ for seed in $seeds; do
     read -r name overrides <<<"$config"
     [[ "$name" == ${MATCH:-*} ]] || continue
     dir="$out/$name/s$seed"
+    # Finished: its evaluations reach the budget. The one test both for skipping a run and for its status.
+    finished=""
+    [ -f "$dir/eval.csv" ] && grep -q "^$frames," "$dir/eval.csv" && finished=1
     if [ -n "${STATUS:-}" ]; then
-      if [ -s "$dir/eval.csv" ] && [ "$(wc -l < "$dir/eval.csv")" -gt 1 ]; then
-        awk -F, -v run="$name s$seed" -v budget="$frames" 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "episode_reward") r = i }
-          END { printf "%s %s %.1f %s\n", run, $1, $r, ($1 >= budget ? "done" : "partial") }' "$dir/eval.csv"
+      if [ -f "$dir/eval.csv" ] && [ "$(wc -l < "$dir/eval.csv")" -gt 1 ]; then
+        awk -F, -v run="$name s$seed" -v state="${finished:+done}" 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "episode_reward") r = i }
+          END { printf "%s %s %.1f %s\n", run, $1, $r, (state == "" ? "partial" : state) }' "$dir/eval.csv"
       else
         echo "$name s$seed - - not started"
       fi
       continue
     fi
-    [ -f "$dir/eval.csv" ] && grep -q "^$frames," "$dir/eval.csv" && continue
+    [ -n "$finished" ] && continue
     echo "mkdir -p $dir && python train.py $common num_train_frames=$frames seed=$seed $overrides resume=auto hydra.run.dir=$dir >> $dir.log 2>&1"
   done
 # One command per line, its quotes left for bash to read: without -d, xargs would strip them itself.
