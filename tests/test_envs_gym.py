@@ -185,6 +185,19 @@ def test_pybullet_pixels_come_from_its_cpu_renderer_at_render_size():
     assert env.render(64).shape == (64, 64, 3)
 
 
+def test_a_pybullet_env_renders_after_the_processs_first_pybullet_env_is_closed():
+    # PyBullet asks client 0 for the GUI camera whatever client is named; CI once failed on it when the
+    # garbage collector freed an earlier test's env in the middle of this module's pixel test.
+    first = make_env("pybullet", "hopper_bullet", "state", seed=0, action_repeat=1, frame_stack=1, render_size=84)
+    first.reset()
+    second = make_env("pybullet", "walker2d_bullet", "pixels", seed=0, action_repeat=1, frame_stack=1,
+                      render_size=40)
+    second.reset()
+    first.close()
+    assert second.step(np.ones(6, np.float32)).observation.shape == (3, 40, 40)
+    assert second.render(64).shape == (64, 64, 3)
+
+
 def test_a_missing_simulator_package_is_named_with_its_pip_command(monkeypatch):
     monkeypatch.setitem(sys.modules, "pybullet_envs_gymnasium", None)
     with pytest.raises(ImportError, match=r'pip install "pybullet-envs-gymnasium"'):

@@ -207,6 +207,14 @@ class PyBulletGymEnv(GymEnv):
     modules = ("pybullet", "pybullet_envs_gymnasium")
     package = "pybullet-envs-gymnasium"
 
+    def __init__(self, env: gymnasium.Env, obs_type: str, seed: int, render_size: int = 84):
+        super().__init__(env, obs_type, seed, render_size)
+        # The envs' render first moves the GUI's debug camera, which DIRECT mode does not have, through
+        # getDebugVisualizerCamera; PyBullet 3.2.7 sends that to client 0 whatever client is named, so once
+        # the process's first env is gone every other env's render raises "Not connected to physics server".
+        # The frame itself comes from a view matrix on the robot and does not depend on that camera.
+        cast(Any, env.unwrapped).camera_adjust = lambda: None
+
     def render(self, size: int) -> np.ndarray:
         bullet_env: Any = self._env.unwrapped   # pybullet_envs_gymnasium's, untyped
         bullet_env._render_width = bullet_env._render_height = size
