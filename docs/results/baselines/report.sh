@@ -20,8 +20,9 @@ for task in halfcheetah hopper; do
       --column critic_q1,q_bias,actor_std,alpha,icm_intrinsic_reward,bac_exploit_gap,alh_hypothesis_norm,anchor_positive_frac
 done
 # Two figures per task, each family (here: its runs' folders) in figures/<family>/, the TD3 family against the
-# authors' curves of its members.
-plot_family() { local out=$1; shift; mapfile -t dirs < <(family "$@")
-  if [ ${#dirs[@]} -gt 0 ]; then analysis curves "${dirs[@]}" --labels folder "${extra[@]}" --out "$here/figures/$out" > /dev/null; fi; }
-extra=(--reference "$here/published_curves.csv"); plot_family td3_family ddpg td3 nnac alh b2pd_td3
-extra=(); plot_family sac_family sac icm bac b2pd_sac
+# authors' curves of its members. Usage: plot_family FAMILY REFERENCE_CSV|- AGENT...
+plot_family() { local out=$1 reference=(); [ "$2" = - ] || reference=(--reference "$2"); shift 2
+  mapfile -t dirs < <(family "$@")
+  if [ ${#dirs[@]} -gt 0 ]; then analysis curves "${dirs[@]}" --labels folder "${reference[@]}" --out "$here/figures/$out" > /dev/null; fi; }
+plot_family td3_family "$here/published_curves.csv" ddpg td3 nnac alh b2pd_td3
+plot_family sac_family - sac icm bac b2pd_sac
