@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Regenerates one stage's tables (printed, Markdown) and figures (figures/) of docs/results/b2pd_study.md from
-# the run logs committed under stage<STAGE>/. Usage: bash report.sh STAGE   (1 or 2)
+# the run logs committed under stage<STAGE>/. Usage: bash report.sh STAGE   (1, 2 or 2_100k)
+# Stage 2_100k reads the backbones' and the default b2pd agents' runs from the baselines' logs
+# (docs/results/baselines/runs, the same runs serve both) and its ablations from stage2_100k/.
 set -euo pipefail
-stage=${1:?usage: report.sh STAGE (1 or 2)}
+stage=${1:?usage: report.sh STAGE (1, 2 or 2_100k)}
 here="$(cd "$(dirname "$0")" && pwd)"
 S="$here/stage$stage"
 cd "$here/../../.."
@@ -42,8 +44,28 @@ stage2() {
   analysis b2pd-diagnostics "$S/hopper" "$S/inverted_double_pendulum" --labels folder --out "$here/figures" > /dev/null
 }
 
+stage2_100k() {
+  local baselines="$here/../baselines/runs" runs=() task agent
+  for task in halfcheetah hopper; do for agent in sac b2pd_sac td3 b2pd_td3; do
+    [ -d "$baselines/$task/$agent" ] && runs+=("$baselines/$task/$agent"); done; done
+  [ -d "$S" ] && runs+=("$S")
+  echo "### Return at 100k steps (the last evaluation)"
+  analysis table "${runs[@]}" --labels folder --transpose --last 1 --no-aggregates
+  echo "### Mean return over the 11 evaluations from 0 to 100k steps (how early it learns)"
+  analysis table "${runs[@]}" --labels folder --transpose --last 11 --no-aggregates
+  for task in halfcheetah hopper; do
+    mapfile -t task_runs < <(printf '%s\n' "${runs[@]}" | grep "/$task/"; [ -d "$S/$task" ] && echo "$S/$task")
+    echo "### $task: diagnostics, averaged over the updates between 95k and 100k steps"
+    analysis table "${task_runs[@]}" --labels folder --last 1 --decimals 2 \
+        --column alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_positive_frac,anchor_beats_mode_frac
+    analysis b2pd-diagnostics "${task_runs[@]}" --labels folder --out "$here/figures/100k" > /dev/null
+  done
+  analysis curves "${runs[@]}" --labels folder --out "$here/figures/100k" > /dev/null
+}
+
 case "$stage" in
   1) stage1 ;;
   2) stage2 ;;
-  *) echo "report.sh: no stage $stage (1 or 2)" >&2; exit 2 ;;
+  2_100k) stage2_100k ;;
+  *) echo "report.sh: no stage $stage (1, 2 or 2_100k)" >&2; exit 2 ;;
 esac
