@@ -89,13 +89,6 @@ def test_resume_continues_counters_without_duplicated_or_missing_rows(tmp_path):
     assert episodes == list(range(1, len(episodes) + 1))
 
 
-def test_resume_refuses_a_snapshot_of_another_configuration(tmp_path):
-    run_train(tmp_path, *TINY, "num_train_frames=90")
-    result = run_train(tmp_path, *TINY, "num_train_frames=180", "seed=9", f"resume={tmp_path}", check=False)
-    assert result.returncode != 0
-    assert "seed=1" in result.stderr and "another configuration" in result.stderr
-
-
 def test_resume_without_a_snapshot_says_what_to_do(tmp_path):
     result = run_train(tmp_path, *TINY, f"resume={tmp_path}", check=False)
     assert result.returncode != 0 and "No snapshot" in result.stderr and "without resume=" in result.stderr
@@ -186,8 +179,11 @@ def test_the_options_a_resume_repeats_are_stored_only_once_a_run_is_accepted(tmp
 
 def test_a_refused_resume_changes_nothing_a_later_resume_does(tmp_path):
     run_train(tmp_path, *STATE_TINY)
-    refused = run_train(tmp_path, f"resume={tmp_path}", "task=cartpole_balance", check=False)
+    refused = run_train(tmp_path, f"resume={tmp_path}", "task=cartpole_balance", "seed=9", check=False)
     assert refused.returncode == 65 and "another configuration" in refused.stderr
+    # It names what differs and the options that would resume the snapshot.
+    assert "seed: snapshot 1 vs this run 9" in refused.stderr
+    assert "task=cartpole_swingup" in refused.stderr and "seed=1" in refused.stderr
     result = run_train(tmp_path, f"resume={tmp_path}", "num_train_frames=150")
     assert "changed options: num_train_frames: 90 -> 150" in result.stdout
     assert OmegaConf.load(tmp_path / "config.yaml").task.name == "cartpole_swingup"
