@@ -200,16 +200,19 @@ class ReplayBuffer:
         back = np.arange(self.frame_stack - 1, -1, -1)
         offsets = np.minimum(back[None, :], self.fields["episode_step"][positions][:, None])
         frames = self.fields["frame"][(positions[:, None] - offsets) % self.capacity]
-        return frames.reshape(len(positions), -1, *self.frame_shape[1:])
+        return frames.reshape(len(positions), self.frame_stack * self.frame_shape[0], *self.frame_shape[1:])
 
-    def one_step_transitions(self) -> dict[str, np.ndarray]:
+    def one_step_transitions(self, newest_episode: bool = False) -> dict[str, np.ndarray]:
         """Every stored one-step transition (obs, action, reward, discount, next_obs), oldest first.
 
         ``discount`` is the environment's (0 at a terminal step), without gamma. For
         an index over the replay's contents (NNAC's nearest neighbours); frame stacks
-        are rebuilt as :meth:`sample` rebuilds them.
+        are rebuilt as :meth:`sample` rebuilds them. ``newest_episode``: only those of
+        the episode the newest entry belongs to (ICM's intrinsic return of an episode).
         """
         size = len(self)
+        if newest_episode and size:
+            size = min(size, int(self.fields["episode_step"][self.newest]) + 1)
         positions = (self.total_added - size + np.arange(size)) % self.capacity
         positions = positions[self._valid(positions)]
         following = (positions + 1) % self.capacity

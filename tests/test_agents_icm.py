@@ -1,10 +1,13 @@
 """ICM's curiosity bonus on hand-built inputs: the reward, the loss, what the models learn, and eta = 0."""
 
+import numpy as np
 import pytest
 import torch
 
-from conftest import compose_config, fixed_batch
+from conftest import compose_config, fixed_batch, read_csv, state_workspace
 from pixel_b2pd.config import make_agent
+from pixel_b2pd.envs.base import TimeStep
+from pixel_b2pd.replay import ReplayBuffer
 
 
 def build(*overrides: str, agent: str = "icm"):
@@ -24,6 +27,36 @@ def test_the_td_targets_reward_adds_eta_half_the_forward_models_squared_error():
         reward, metrics = agent.icm.reward(batch, batch.obs, batch.next_obs)
     assert torch.allclose(reward, batch.reward + 0.5 * error)
     assert metrics["icm_intrinsic_reward"].item() == pytest.approx((0.5 * error).mean().item())
+
+
+def test_an_episodes_intrinsic_return_sums_eta_times_the_bonus_over_that_episodes_transitions_only():
+    torch.manual_seed(0)
+    agent = build("agent.icm.eta=0.5")
+    agent.icm.return_chunk = 4   # its 6 transitions in two chunks
+    replay = ReplayBuffer(100, (7,), np.float32, 1, (2,), 1, 0.99)
+    gen = np.random.default_rng(0)
+    for length in (3, 6):
+        states = gen.standard_normal((length + 1, 7)).astype(np.float32)
+        actions = gen.uniform(-1, 1, (length, 2)).astype(np.float32)
+        replay.add(TimeStep(states[0], 0.0, 1.0, first=True, last=False))
+        for t in range(length):
+            replay.add(TimeStep(states[t + 1], 1.0, 1.0, first=False, last=t == length - 1), action=actions[t])
+    models = agent.icm.models
+    with torch.no_grad():
+        obs, next_obs = torch.as_tensor(states[:-1]), torch.as_tensor(states[1:])
+        predicted = models.forward_model(torch.cat([models.phi(obs), torch.as_tensor(actions)], -1))
+        error = 0.5 * ((predicted - models.phi(next_obs)) ** 2).sum(-1)
+    metrics = agent.end_of_episode(replay, step=0, learning=False)
+    assert metrics["icm_intrinsic_return"] == pytest.approx(0.5 * error.sum().item(), rel=1e-5)
+
+
+def test_a_training_run_logs_each_episodes_intrinsic_return_beside_its_extrinsic_one(tmp_path):
+    state_workspace(tmp_path, "agent=icm", "agent.icm.eta=1").train()
+    train_rows, eval_rows = read_csv(tmp_path / "train.csv"), read_csv(tmp_path / "eval.csv")
+    assert len(train_rows) == 3 and all(float(row["icm_intrinsic_return"]) > 0 for row in train_rows)
+    assert all(row["episode_reward"] for row in train_rows)
+    # An evaluation row holds the mean over the training episodes since the previous one.
+    assert float(eval_rows[-1]["icm_intrinsic_return"]) > 0
 
 
 def test_the_curiosity_loss_weighs_the_forward_model_by_beta_and_the_inverse_model_by_one_minus_beta():

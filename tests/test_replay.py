@@ -80,6 +80,20 @@ def test_one_step_transitions_are_every_stored_step_oldest_first_and_never_cross
     assert transitions["action"][:, 0].tolist() == [4, 1, 2, 3]
 
 
+def test_the_newest_episodes_one_step_transitions_are_its_own_also_across_the_rings_end():
+    buffer = make(capacity=8, nstep=3)
+    assert newest_t(buffer.one_step_transitions(newest_episode=True)["obs"]).tolist() == []
+    fill(buffer, [(2, False), (3, True)])   # positions 0..2 and 3..6
+    transitions = buffer.one_step_transitions(newest_episode=True)
+    assert newest_t(transitions["obs"]).tolist() == [10, 11, 12]
+    assert newest_t(transitions["next_obs"]).tolist() == [11, 12, 13]
+    assert transitions["reward"].tolist() == [1, 2, 3]
+    fill(buffer, [(2, False), (3, False), (4, False)])   # the last episode's 5 entries wrap to positions 7, 0..3
+    transitions = buffer.one_step_transitions(newest_episode=True)
+    assert newest_t(transitions["obs"]).tolist() == [20, 21, 22, 23]
+    assert transitions["action"][:, 0].tolist() == [1, 2, 3, 4]
+
+
 def test_ring_wraparound_keeps_samples_consistent():
     buffer = make(capacity=23)
     fill(buffer, [(9, False)] * 7)

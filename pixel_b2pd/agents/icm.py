@@ -14,6 +14,8 @@ and the TD target's reward is the environment's plus the forward model's error
     r = r_e + eta / 2 * ||f(phi(s), a) - phi(s')||^2
 
 eta = 0 gives back the backbone. The transition is one step (``nstep=1``).
+Each training episode's intrinsic return (the sum of its bonuses, by the models
+at the episode's end) is logged beside its extrinsic one, ``episode_reward``.
 docs/algorithm.md records each reading made here.
 """
 
@@ -29,7 +31,8 @@ from pixel_b2pd.nets import Critic, mlp, weight_init
 from pixel_b2pd.utils import adam
 
 if TYPE_CHECKING:
-    from pixel_b2pd.agents.base import Batch, Metrics
+    from pixel_b2pd.agents.base import ActorCriticAgent, Batch, Metrics
+    from pixel_b2pd.replay import ReplayBuffer
 
 
 class CuriosityModels(nn.Module):
@@ -55,7 +58,9 @@ class ICM(Extension):
     """The curiosity bonus and its models; options: ``agent.icm`` (ICMOptions)."""
 
     optimizer_name = "icm"
-    metric_names = ("icm_intrinsic_reward", "icm_forward_loss", "icm_inverse_loss")
+    metric_names = ("icm_intrinsic_reward", "icm_forward_loss", "icm_inverse_loss", "icm_intrinsic_return")
+    #: Transitions scored at once for an episode's intrinsic return (bounds its memory with pixels).
+    return_chunk = 1024
 
     def __init__(self, repr_dim: int, action_dim: int, device: torch.device, feature_dim: int | None, *,
                  eta: float, beta: float, embedding_dim: int, hidden_dim: int, lr: float, adam_impl: str):
@@ -81,3 +86,21 @@ class ICM(Extension):
         forward_loss = forward_error.mean()
         loss = (1.0 - self.beta) * inverse_loss + self.beta * forward_loss
         return loss, {"icm_forward_loss": forward_loss.detach(), "icm_inverse_loss": inverse_loss.detach()}
+
+    @torch.no_grad()
+    def end_of_episode(self, agent: ActorCriticAgent, replay: ReplayBuffer, step: int, learning: bool) -> Metrics:
+        """The episode's intrinsic return, eta * sum_t 1/2 ||f(phi(s_t), a_t) - phi(s_t+1)||^2 (ICM eq. 6 summed).
+
+        Scored by the models as they are at the episode's end, on the encoder's
+        features of the stored (unaugmented) observations.
+        """
+        transitions = replay.one_step_transitions(newest_episode=True)
+        device = next(self.models.parameters()).device
+        total = torch.zeros((), device=device)
+        for start in range(0, len(transitions["action"]), self.return_chunk):
+            obs, action, next_obs = (torch.as_tensor(transitions[name][start:start + self.return_chunk], device=device)
+                                     for name in ("obs", "action", "next_obs"))
+            with agent.autocast():
+                error, _, _ = self.models.prediction_error(agent.encoder(obs), action, agent.encode_next(next_obs))
+            total += error.sum()
+        return {"icm_intrinsic_return": self.eta * total}
