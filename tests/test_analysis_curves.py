@@ -121,3 +121,22 @@ def test_b2pd_diagnostics_a_panel_per_logged_column(tmp_path):
     assert len(visible[0].lines) == 2
     assert main(["b2pd-diagnostics", str(tmp_path), "--out", str(tmp_path / "fig")]) == 0
     assert (tmp_path / "fig" / "b2pd_diagnostics_toy.png").exists()
+
+
+def test_the_axis_follows_the_runs_not_a_band_wider_than_them(tmp_path):
+    # Two seeds 100 apart: their 95% band is about 12.7 x 50 either side of the mean, far beyond both runs.
+    for seed, offset in ((1, 0.0), (2, 100.0)):
+        make_run(tmp_path, "walker_walk", "drqv2", seed, [offset + i for i in range(6)],
+                 eval_columns={"q_estimate": [offset] * 6, "q_true_return": [offset] * 6,
+                               "q_bias": [offset] * 6, "actor_entropy": [offset] * 6, "alpha": [offset] * 6})
+    runs = find_runs([tmp_path])
+    band = mean_band([run.eval.set_index("frame")["episode_reward"] for run in runs.runs])
+    np.testing.assert_allclose(band["lowest"], range(6))
+    np.testing.assert_allclose(band["highest"], [100.0 + i for i in range(6)])
+    assert band["high"].max() > 500.0
+    axes = (curves.task_figure(runs, "walker_walk").axes + diagnostics.task_figure(runs, "walker_walk").axes
+            + [ax for ax in diagnostics.b2pd_figure(runs, "walker_walk").axes if ax.get_visible()])
+    assert len(axes) == 5
+    for ax in axes:
+        low, high = ax.get_ylim()
+        assert -6.0 <= low <= 0.0 and 100.0 <= high <= 111.0, (ax.get_title(), low, high)

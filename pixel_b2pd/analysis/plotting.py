@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -10,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")   # figures are files; no display is needed or wanted
 
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from pixel_b2pd.analysis.stats import mean_ci  # noqa: E402
@@ -26,18 +28,35 @@ def mean_band(curves: list[pd.Series], window: int = 1) -> pd.DataFrame:
     """Per x: the mean across ``curves`` (each indexed by x) and its 95% Student-t band, where 2+ have a value.
 
     Each curve is smoothed first (``window``), then the curves are averaged at
-    every x any of them has; ``n`` says how many contribute.
+    every x any of them has; ``n`` says how many contribute, ``lowest`` and
+    ``highest`` are the extreme curves' values there.
     """
     table = pd.concat([smooth(curve.sort_index(), window) for curve in curves], axis=1)
     estimates = [mean_ci(values) for values in table.to_numpy()]
     return pd.DataFrame({"mean": [e.mean for e in estimates], "low": [e.low for e in estimates],
-                         "high": [e.high for e in estimates], "n": [e.n for e in estimates]},
+                         "high": [e.high for e in estimates], "n": [e.n for e in estimates],
+                         "lowest": table.min(axis=1), "highest": table.max(axis=1)},
                         index=table.index, dtype=float)
 
 
 def plot_band(ax, band: pd.DataFrame, label: str, color, linestyle: str = "-") -> None:
     ax.plot(band.index, band["mean"], label=label, color=color, linestyle=linestyle, linewidth=1.5)
     ax.fill_between(band.index, band["low"], band["high"], color=color, alpha=0.2, linewidth=0)
+
+
+def fit_to_runs(ax, bands: Sequence[pd.DataFrame], margin: float = 0.05) -> None:
+    """Y limits on the runs' own values (``bands`` from :func:`mean_band`), whatever the bands span.
+
+    Two seeds' 95% Student-t band is 12.7 standard errors each side: left to
+    autoscale, it sets the axis and flattens every curve to a line. Here it runs
+    off the axes instead, which still shows that it is wider than the runs.
+    """
+    values = pd.concat([band[["lowest", "highest"]] for band in bands]).to_numpy() if bands else []
+    if len(values) == 0 or not np.isfinite(values).any():
+        return
+    low, high = float(np.nanmin(values)), float(np.nanmax(values))
+    pad = margin * (high - low) if high > low else margin * max(abs(high), 1.0)
+    ax.set_ylim(low - pad, high + pad)
 
 
 def legend_below(fig, handles=None) -> None:
