@@ -21,7 +21,6 @@ import pandas as pd
 from pixel_b2pd.analysis.plotting import (
     colours,
     file_stem,
-    fit_to_runs,
     frames_formatter,
     legend_below,
     mean_band,
@@ -62,14 +61,13 @@ def task_figure(runset: RunSet, row: str, window: int = 1, references: Sequence[
     """The learning curves of one table row (task): a band per agent, then the references' bands."""
     palette = colours(runset.labels)
     fig, ax = plt.subplots(figsize=FIGSIZE, constrained_layout=True)
-    last_frame, task, bands = 0.0, None, []
+    last_frame, task = 0.0, None
     for label in runset.labels:
         runs = runset.cell(row, label)
         if runs:
             task = runs[0].task
             band = mean_band([run.eval.set_index("frame")["episode_reward"] for run in runs], window)
             plot_band(ax, band, f"{label} (n={len(runs)})", palette[label])
-            bands.append(band)
             last_frame = max(last_frame, band.index.max())
     styles: dict[str, int] = {}
     for reference in references:
@@ -79,9 +77,7 @@ def task_figure(runset: RunSet, row: str, window: int = 1, references: Sequence[
             colour = reference_colour(str(agent), palette)
             style = REFERENCE_STYLES[styles.setdefault(str(colour), 0) % len(REFERENCE_STYLES)]
             styles[str(colour)] += 1
-            bands.append(mean_band(seeds, window))
-            plot_band(ax, bands[-1], f"{agent} (reference, n={len(seeds)})", colour, style)
-    fit_to_runs(ax, bands)
+            plot_band(ax, mean_band(seeds, window), f"{agent} (reference, n={len(seeds)})", colour, style)
     ax.set_title(row)
     ax.set_ylabel("episode return")
     frames_formatter(ax)

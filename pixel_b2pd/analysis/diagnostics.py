@@ -23,13 +23,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib.pyplot as plt
-import pandas as pd
 from matplotlib.lines import Line2D
 
 from pixel_b2pd.analysis.plotting import (
     colours,
     file_stem,
-    fit_to_runs,
     frames_formatter,
     legend_below,
     mean_band,
@@ -51,7 +49,6 @@ def task_figure(runset: RunSet, row: str, window: int = 1):
     palette = colours(runset.labels)
     fig, (q_ax, bias_ax, entropy_ax) = plt.subplots(1, 3, figsize=FIGSIZE, constrained_layout=True)
     entropy_columns, agents = set(), {}
-    drawn: dict[object, list[pd.DataFrame]] = {q_ax: [], bias_ax: [], entropy_ax: []}
     for label in runset.labels:
         runs = runset.cell(row, label)
         if not runs:
@@ -62,16 +59,13 @@ def task_figure(runset: RunSet, row: str, window: int = 1):
         if estimate is not None and actual is not None:
             plot_band(q_ax, estimate, "_", colour)
             plot_band(q_ax, actual, "_", colour, "--")
-            drawn[q_ax] += [estimate, actual]
         bias = _band(runs, "q_bias", window)
         if bias is not None:
             plot_band(bias_ax, bias, "_", colour)
-            drawn[bias_ax].append(bias)
         for column in ("actor_entropy", "actor_std"):
             band = _band(runs, column, window)
             if band is not None:
                 plot_band(entropy_ax, band, "_", colour)
-                drawn[entropy_ax].append(band)
                 entropy_columns.add(column)
                 break
     q_ax.set_title("Q estimate (solid) vs discounted return (dashed)", fontsize="medium")
@@ -79,7 +73,6 @@ def task_figure(runset: RunSet, row: str, window: int = 1):
     bias_ax.axhline(0.0, color="0.5", linewidth=0.8)
     entropy_ax.set_title(" / ".join(sorted(entropy_columns)) or "policy entropy", fontsize="medium")
     for ax in (q_ax, bias_ax, entropy_ax):
-        fit_to_runs(ax, drawn[ax])
         frames_formatter(ax)
         ax.grid(alpha=0.3)
         if not ax.collections:
@@ -124,15 +117,12 @@ def b2pd_figure(runset: RunSet, row: str, window: int = 1):
                              squeeze=False)
     agents = {}
     for ax, (column, title) in zip(axes.flat, logged):
-        drawn = []
         for label in runset.labels:
             runs = runset.cell(row, label)
             band = _band(runs, column, window) if runs else None
             if band is not None:
                 plot_band(ax, band, "_", palette[label])
-                drawn.append(band)
                 agents[label] = Line2D([], [], color=palette[label], label=f"{label} (n={len(runs)})")
-        fit_to_runs(ax, drawn)
         ax.set_title(title, fontsize="medium")
         frames_formatter(ax)
         ax.grid(alpha=0.3)

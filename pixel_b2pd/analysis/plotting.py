@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -13,6 +12,7 @@ matplotlib.use("Agg")   # figures are files; no display is needed or wanted
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.collections import FillBetweenPolyCollection  # noqa: E402
 
 from pixel_b2pd.analysis.stats import mean_ci  # noqa: E402
 
@@ -40,23 +40,22 @@ def mean_band(curves: list[pd.Series], window: int = 1) -> pd.DataFrame:
 
 
 def plot_band(ax, band: pd.DataFrame, label: str, color, linestyle: str = "-") -> None:
-    ax.plot(band.index, band["mean"], label=label, color=color, linestyle=linestyle, linewidth=1.5)
-    ax.fill_between(band.index, band["low"], band["high"], color=color, alpha=0.2, linewidth=0)
-
-
-def fit_to_runs(ax, bands: Sequence[pd.DataFrame], margin: float = 0.05) -> None:
-    """Y limits on the runs' own values (``bands`` from :func:`mean_band`), whatever the bands span.
+    """The mean of ``band`` (from :func:`mean_band`) and its confidence band; the y axis follows the runs.
 
     Two seeds' 95% Student-t band is 12.7 standard errors each side: left to
-    autoscale, it sets the axis and flattens every curve to a line. Here it runs
-    off the axes instead, which still shows that it is wider than the runs.
+    autoscale, it sets the axis and flattens every curve to a line. So the band
+    is drawn outside the data limits, which take the runs' own lowest and highest
+    values instead; a band wider than the runs runs off the axes, which still
+    shows that it is wider.
     """
-    values = pd.concat([band[["lowest", "highest"]] for band in bands]).to_numpy() if bands else []
-    if len(values) == 0 or not np.isfinite(values).any():
-        return
-    low, high = float(np.nanmin(values)), float(np.nanmax(values))
-    pad = margin * (high - low) if high > low else margin * max(abs(high), 1.0)
-    ax.set_ylim(low - pad, high + pad)
+    ax.plot(band.index, band["mean"], label=label, color=color, linestyle=linestyle, linewidth=1.5)
+    ax.add_collection(FillBetweenPolyCollection("x", band.index.to_numpy(float), band["low"].to_numpy(float),
+                                                band["high"].to_numpy(float), color=color, alpha=0.2,
+                                                linewidth=0), autolim=False)
+    for column in ("lowest", "highest"):
+        runs = np.column_stack([band.index.to_numpy(float), band[column].to_numpy(float)])
+        ax.update_datalim(runs[np.isfinite(runs).all(axis=1)])
+    ax.autoscale_view()
 
 
 def legend_below(fig, handles=None) -> None:
