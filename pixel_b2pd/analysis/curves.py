@@ -18,15 +18,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import pandas as pd
 
-from pixel_b2pd.analysis.plotting import (
-    colours,
-    file_stem,
-    frames_formatter,
-    legend_below,
-    mean_band,
-    plot_band,
-    save,
-)
+from pixel_b2pd.analysis.plotting import colours, file_stem, frames_formatter, legend_below, mean_band, plot_band, save
 from pixel_b2pd.analysis.runs import RunSet
 
 REFERENCE_COLUMNS = ("agent", "task", "seed", "frame", "episode_reward")

@@ -25,15 +25,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
 
-from pixel_b2pd.analysis.plotting import (
-    colours,
-    file_stem,
-    frames_formatter,
-    legend_below,
-    mean_band,
-    plot_band,
-    save,
-)
+from pixel_b2pd.analysis.plotting import colours, file_stem, frames_formatter, legend_below, mean_band, plot_band, save
 from pixel_b2pd.analysis.runs import Run, RunSet
 
 FIGSIZE = (12.0, 4.0)
