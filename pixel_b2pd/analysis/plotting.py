@@ -48,14 +48,13 @@ def plot_band(ax, band: pd.DataFrame, label: str, color, linestyle: str = "-") -
     values instead; a band wider than the runs runs off the axes, which still
     shows that it is wider.
     """
-    ax.plot(band.index, band["mean"], label=label, color=color, linestyle=linestyle, linewidth=1.5)
-    ax.add_collection(FillBetweenPolyCollection("x", band.index.to_numpy(float), band["low"].to_numpy(float),
-                                                band["high"].to_numpy(float), color=color, alpha=0.2,
-                                                linewidth=0), autolim=False)
+    x = band.index.to_numpy(float)
+    ax.plot(x, band["mean"], label=label, color=color, linestyle=linestyle, linewidth=1.5)
+    ax.add_collection(FillBetweenPolyCollection("x", x, band["low"].to_numpy(float), band["high"].to_numpy(float),
+                                                color=color, alpha=0.2, linewidth=0), autolim=False)
     for column in ("lowest", "highest"):
-        runs = np.column_stack([band.index.to_numpy(float), band[column].to_numpy(float)])
+        runs = np.column_stack([x, band[column].to_numpy(float)])
         ax.update_datalim(runs[np.isfinite(runs).all(axis=1)])
-    ax.autoscale_view()
 
 
 def legend_below(fig, handles=None) -> None:
