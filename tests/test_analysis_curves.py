@@ -2,6 +2,7 @@
 
 import math
 
+import matplotlib
 import matplotlib.image as mpimg
 import numpy as np
 import pandas as pd
@@ -140,3 +141,25 @@ def test_the_axis_follows_the_runs_not_a_band_wider_than_them(tmp_path):
     for ax in axes:
         low, high = ax.get_ylim()
         assert -6.0 <= low <= 0.0 and 100.0 <= high <= 111.0, (ax.get_title(), low, high)
+
+
+def test_curves_that_coincide_take_turns_so_every_agent_shows(tmp_path):
+    # td3 and b2pd_td3 both log their fixed exploration std, 0.1 (averaged over updates: to float noise, as in
+    # their real logs); drawn solid, one line would hide the other.
+    fixed, noisy = [0.1] * 4, [0.1, 0.100000000000009, 0.1000000000000158, 0.1000000000000158]
+    for agent, std in (("td3", fixed), ("b2pd_td3", noisy), ("sac", [0.5, 0.4, 0.3, 0.2])):
+        for seed in (1, 2):
+            make_run(tmp_path, "hopper", agent, seed, [1.0, 2.0, 3.0, 4.0], eval_columns={"actor_std": std})
+    fig = diagnostics.b2pd_figure(find_runs([tmp_path]), "hopper")
+    ax = next(ax for ax in fig.axes if ax.get_title() == "policy std")
+    shared = [line for line in ax.lines if np.allclose(line.get_ydata(), 0.1)]
+    assert len(shared) == 2 and len(ax.lines) == 3
+    fig.canvas.draw()
+    pixels = np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(float)
+    box = ax.get_window_extent()
+    height = pixels.shape[0]
+    panel = pixels[int(height - box.y1):int(height - box.y0), int(box.x0):int(box.x1)]
+    for line in shared:
+        colour = 255.0 * np.asarray(matplotlib.colors.to_rgb(line.get_color()))
+        visible = (np.abs(panel - colour).max(axis=-1) < 30).sum()
+        assert visible > 100, f"{line.get_color()} shows on {visible} pixels of the shared line"

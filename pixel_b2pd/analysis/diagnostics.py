@@ -25,7 +25,16 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
 
-from pixel_b2pd.analysis.plotting import colours, file_stem, frames_formatter, legend_below, mean_band, plot_band, save
+from pixel_b2pd.analysis.plotting import (
+    colours,
+    file_stem,
+    frames_formatter,
+    legend_below,
+    mean_band,
+    plot_band,
+    plot_bands,
+    save,
+)
 from pixel_b2pd.analysis.runs import Run, RunSet
 
 FIGSIZE = (12.0, 4.0)
@@ -40,7 +49,7 @@ def _band(runs: list[Run], column: str, window: int):
 def task_figure(runset: RunSet, row: str, window: int = 1):
     palette = colours(runset.labels)
     fig, (q_ax, bias_ax, entropy_ax) = plt.subplots(1, 3, figsize=FIGSIZE, constrained_layout=True)
-    entropy_columns, agents = set(), {}
+    entropy_columns, agents, biases, entropies = set(), {}, [], []
     for label in runset.labels:
         runs = runset.cell(row, label)
         if not runs:
@@ -53,13 +62,15 @@ def task_figure(runset: RunSet, row: str, window: int = 1):
             plot_band(q_ax, actual, "_", colour, "--")
         bias = _band(runs, "q_bias", window)
         if bias is not None:
-            plot_band(bias_ax, bias, "_", colour)
+            biases.append((bias, colour))
         for column in ("actor_entropy", "actor_std"):
             band = _band(runs, column, window)
             if band is not None:
-                plot_band(entropy_ax, band, "_", colour)
+                entropies.append((band, colour))
                 entropy_columns.add(column)
                 break
+    plot_bands(bias_ax, biases)
+    plot_bands(entropy_ax, entropies)
     q_ax.set_title("Q estimate (solid) vs discounted return (dashed)", fontsize="medium")
     bias_ax.set_title("Q bias (estimate - return)", fontsize="medium")
     bias_ax.axhline(0.0, color="0.5", linewidth=0.8)
@@ -109,12 +120,14 @@ def b2pd_figure(runset: RunSet, row: str, window: int = 1):
                              squeeze=False)
     agents = {}
     for ax, (column, title) in zip(axes.flat, logged):
+        bands = []
         for label in runset.labels:
             runs = runset.cell(row, label)
             band = _band(runs, column, window) if runs else None
             if band is not None:
-                plot_band(ax, band, "_", palette[label])
+                bands.append((band, palette[label]))
                 agents[label] = Line2D([], [], color=palette[label], label=f"{label} (n={len(runs)})")
+        plot_bands(ax, bands)
         ax.set_title(title, fontsize="medium")
         frames_formatter(ax)
         ax.grid(alpha=0.3)

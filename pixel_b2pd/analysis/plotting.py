@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -17,6 +18,10 @@ from matplotlib.collections import FillBetweenPolyCollection  # noqa: E402
 from pixel_b2pd.analysis.stats import mean_ci  # noqa: E402
 
 DPI = 150
+#: Dash length (points) of curves that coincide and so take turns on one line (:func:`plot_bands`).
+DASH = 4.0
+#: A matplotlib line style: a name ("-", "--") or (offset, (on, off, ...)), in points.
+LineStyle = str | tuple[float, tuple[float, ...]]
 
 
 def smooth(values: pd.Series, window: int) -> pd.Series:
@@ -39,7 +44,7 @@ def mean_band(curves: list[pd.Series], window: int = 1) -> pd.DataFrame:
                         index=table.index, dtype=float)
 
 
-def plot_band(ax, band: pd.DataFrame, label: str, color, linestyle: str = "-") -> None:
+def plot_band(ax, band: pd.DataFrame, label: str, color, linestyle: LineStyle = "-") -> None:
     """The mean of ``band`` (from :func:`mean_band`) and its confidence band; the y axis follows the runs.
 
     Two seeds' 95% Student-t band is 12.7 standard errors each side: left to
@@ -55,6 +60,30 @@ def plot_band(ax, band: pd.DataFrame, label: str, color, linestyle: str = "-") -
     for column in ("lowest", "highest"):
         runs = np.column_stack([x, band[column].to_numpy(float)])
         ax.update_datalim(runs[np.isfinite(runs).all(axis=1)])
+
+
+def plot_bands(ax, bands: Sequence[tuple[pd.DataFrame, tuple]]) -> None:
+    """Several (band, colour) pairs on one axis by :func:`plot_band`; curves that coincide take turns on one line.
+
+    A quantity fixed by configuration (the exploration std of every deterministic actor) gives
+    several agents the same curve, and drawn solid the last hides the others. Each of k equal mean
+    curves is drawn as dashes one k-th of the period long, offset by its turn, so each colour shows.
+    """
+    def coincide(first: pd.Series, second: pd.Series) -> bool:   # to one part in 1e6: float noise of a mean aside
+        return first.index.equals(second.index) and np.allclose(first, second, rtol=1e-6, atol=0.0, equal_nan=True)
+
+    groups: list[list[int]] = []
+    for index, (band, _) in enumerate(bands):
+        same = next((group for group in groups if coincide(bands[group[0]][0]["mean"], band["mean"])), None)
+        if same is None:
+            groups.append([index])
+        else:
+            same.append(index)
+    for group in groups:
+        for turn, index in enumerate(group):
+            band, colour = bands[index]
+            style = "-" if len(group) == 1 else (turn * DASH, (DASH, DASH * (len(group) - 1)))
+            plot_band(ax, band, "_", colour, style)
 
 
 def legend_below(fig, handles=None) -> None:
