@@ -154,12 +154,35 @@ def test_curves_that_coincide_take_turns_so_every_agent_shows(tmp_path):
     ax = next(ax for ax in fig.axes if ax.get_title() == "policy std")
     shared = [line for line in ax.lines if np.allclose(line.get_ydata(), 0.1)]
     assert len(shared) == 2 and len(ax.lines) == 3
+    for line in shared:
+        visible = pixels_of(fig, ax, line.get_color())
+        assert visible > 100, f"{line.get_color()} shows on {visible} pixels of the shared line"
+
+
+def test_curves_that_meet_part_way_take_turns_from_there_and_stay_solid_before(tmp_path):
+    # zeta saturates near 1 once almost every anchor wins: two agents that differ early share the line from 2k
+    # frames on, 3e-6 apart (as in their real logs), which no figure can show.
+    zetas = {"b2pd_sac": [0.98, 0.99, 0.999997, 0.999997, 0.999996],
+             "b2pd_td3": [0.90, 0.95, 0.999994, 0.999993, 0.999994]}
+    for agent, zeta in zetas.items():
+        for seed in (1, 2):
+            make_run(tmp_path, "hopper", agent, seed, [1.0] * 5, eval_columns={"zeta_mean": zeta})
+    fig = diagnostics.b2pd_figure(find_runs([tmp_path]), "hopper")
+    ax = next(ax for ax in fig.axes if ax.get_title() == "zeta mean")
+    for colour in {line.get_color() for line in ax.lines}:
+        lines = sorted((line for line in ax.lines if line.get_color() == colour), key=lambda line: line.get_xdata()[0])
+        assert [(list(line.get_xdata()), line.get_linestyle()) for line in lines] == [
+            ([0.0, 1000.0, 2000.0], "-"), ([2000.0, 3000.0, 4000.0], "--")]
+        assert pixels_of(fig, ax, colour, x_range=(2300.0, 3700.0)) > 20, f"{colour} hidden where the curves meet"
+
+
+def pixels_of(fig, ax, colour, x_range: tuple[float, float] | None = None) -> int:
+    """How many pixels of ``ax`` (between two data x, if given) are drawn in ``colour``."""
     fig.canvas.draw()
     pixels = np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(float)
     box = ax.get_window_extent()
+    left, right = (box.x0, box.x1) if x_range is None else (ax.transData.transform((x, 0))[0] for x in x_range)
     height = pixels.shape[0]
-    panel = pixels[int(height - box.y1):int(height - box.y0), int(box.x0):int(box.x1)]
-    for line in shared:
-        colour = 255.0 * np.asarray(matplotlib.colors.to_rgb(line.get_color()))
-        visible = (np.abs(panel - colour).max(axis=-1) < 30).sum()
-        assert visible > 100, f"{line.get_color()} shows on {visible} pixels of the shared line"
+    panel = pixels[int(height - box.y1):int(height - box.y0), int(left):int(right)]
+    target = 255.0 * np.asarray(matplotlib.colors.to_rgb(colour))
+    return int((np.abs(panel - target).max(axis=-1) < 30).sum())

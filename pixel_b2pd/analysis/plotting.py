@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import re
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,6 +21,9 @@ from pixel_b2pd.analysis.stats import mean_ci  # noqa: E402
 DPI = 150
 #: Dash length (points) of curves that coincide and so take turns on one line (:func:`plot_bands`).
 DASH = 4.0
+#: Curves closer than this fraction of the runs' y range coincide on the figure: a 1.5-point line is about
+#: 1% of a panel's height, so within half of it one line hides the other.
+OVERLAP = 0.005
 #: A matplotlib line style: a name ("-", "--") or (offset, (on, off, ...)), in points.
 LineStyle = str | tuple[float, tuple[float, ...]]
 
@@ -45,7 +49,13 @@ def mean_band(curves: list[pd.Series], window: int = 1) -> pd.DataFrame:
 
 
 def plot_band(ax, band: pd.DataFrame, label: str, color, linestyle: LineStyle = "-") -> None:
-    """The mean of ``band`` (from :func:`mean_band`) and its confidence band; the y axis follows the runs.
+    """The mean of ``band`` (from :func:`mean_band`) and its confidence band; the y axis follows the runs."""
+    ax.plot(band.index.to_numpy(float), band["mean"], label=label, color=color, linestyle=linestyle, linewidth=1.5)
+    fill_band(ax, band, color)
+
+
+def fill_band(ax, band: pd.DataFrame, color) -> None:
+    """The confidence band of ``band`` without its mean line; the y axis follows the runs.
 
     Two seeds' 95% Student-t band is 12.7 standard errors each side: left to
     autoscale, it sets the axis and flattens every curve to a line. So the band
@@ -54,7 +64,6 @@ def plot_band(ax, band: pd.DataFrame, label: str, color, linestyle: LineStyle = 
     shows that it is wider.
     """
     x = band.index.to_numpy(float)
-    ax.plot(x, band["mean"], label=label, color=color, linestyle=linestyle, linewidth=1.5)
     ax.add_collection(FillBetweenPolyCollection("x", x, band["low"].to_numpy(float), band["high"].to_numpy(float),
                                                 color=color, alpha=0.2, linewidth=0), autolim=False)
     for column in ("lowest", "highest"):
@@ -63,27 +72,47 @@ def plot_band(ax, band: pd.DataFrame, label: str, color, linestyle: LineStyle = 
 
 
 def plot_bands(ax, bands: Sequence[tuple[pd.DataFrame, tuple]]) -> None:
-    """Several (band, colour) pairs on one axis by :func:`plot_band`; curves that coincide take turns on one line.
+    """Several (band, colour) pairs on one axis; where mean curves coincide, they take turns on one line.
 
-    A quantity fixed by configuration (the exploration std of every deterministic actor) gives
-    several agents the same curve, and drawn solid the last hides the others. Each of k equal mean
-    curves is drawn as dashes one k-th of the period long, offset by its turn, so each colour shows.
+    A quantity fixed by configuration (the exploration std of every deterministic actor) or one
+    that saturates (zeta at 1 once every anchor wins) gives several agents the same curve over all
+    or part of the run, and drawn solid the last hides the others there. So each segment between
+    two consecutive x is drawn solid where its curve is alone, and where k curves share it (their
+    means within :data:`OVERLAP` of the runs' y range at both ends) as dashes one k-th of the period
+    long, offset by the curve's turn, so each colour shows.
     """
-    def coincide(first: pd.Series, second: pd.Series) -> bool:   # to one part in 1e6: float noise of a mean aside
-        return first.index.equals(second.index) and np.allclose(first, second, rtol=1e-6, atol=0.0, equal_nan=True)
-
-    groups: list[list[int]] = []
-    for index, (band, _) in enumerate(bands):
-        same = next((group for group in groups if coincide(bands[group[0]][0]["mean"], band["mean"])), None)
-        if same is None:
-            groups.append([index])
-        else:
-            same.append(index)
-    for group in groups:
-        for turn, index in enumerate(group):
-            band, colour = bands[index]
-            style = "-" if len(group) == 1 else (turn * DASH, (DASH, DASH * (len(group) - 1)))
-            plot_band(ax, band, "_", colour, style)
+    curves = [(band.index.to_numpy(float), band["mean"].to_numpy(float)) for band, _ in bands]
+    values = np.concatenate([band[column].to_numpy(float) for band, _ in bands for column in ("lowest", "highest")]
+                            or [np.zeros(0)])
+    values = values[np.isfinite(values)]
+    tolerance = OVERLAP * float(np.ptp(values)) if len(values) else 0.0
+    segments = [{(x[j], x[j + 1]): y[j:j + 2] for j in range(len(x) - 1)} for x, y in curves]
+    share: dict[tuple[int, tuple], tuple[int, int]] = {}   # (curve, segment) -> (curves sharing it, turn)
+    for segment in set().union(*segments):
+        groups: list[list[int]] = []
+        for index, ends in enumerate(segments):
+            if segment not in ends:
+                continue
+            group = next((g for g in groups if np.allclose(segments[g[0]][segment], ends[segment], rtol=1e-6,
+                                                           atol=tolerance, equal_nan=True)), None)
+            if group is None:
+                groups.append([index])
+            else:
+                group.append(index)
+        for group in groups:
+            for turn, index in enumerate(group):
+                share[index, segment] = (len(group), turn)
+    for index, (band, colour) in enumerate(bands):
+        fill_band(ax, band, colour)
+        x, y = curves[index]
+        start = 0
+        for (count, turn), run in itertools.groupby(share[index, (x[j], x[j + 1])] for j in range(len(x) - 1)):
+            stop = start + len(list(run))   # one line per run of segments shared alike
+            style = "-" if count == 1 else (turn * DASH, (DASH, DASH * (count - 1)))
+            ax.plot(x[start:stop + 1], y[start:stop + 1], label="_", color=colour, linestyle=style, linewidth=1.5)
+            start = stop
+        if len(x) == 1:
+            ax.plot(x, y, label="_", color=colour, linewidth=1.5)
 
 
 def legend_below(fig, handles=None) -> None:
