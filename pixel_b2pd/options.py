@@ -288,6 +288,11 @@ class NNACOptions:
     target_tau: float = option(0.2, "the rate at which the targets move once after each block", Real(gt=0, max=1))
     grad_clip: float = option(10.0, "the clamp of each gradient element in the replayed minibatches", Real(gt=0))
     discount: float = option("${discount}", "gamma of the nearest-neighbour values: the run's", Real(min=0, max=1))
+    exact_limit: int = option(50_000, "the stored transitions up to which the search is exact; beyond, an "
+                              "inverted-file index (approximate)", Integer(min=0))
+    ivf_lists: int = option(1024, "that index's k-means buckets", Integer(min=1))
+    ivf_probes: int = option(16, "the buckets nearest to a query that it searches (all of them: exact)",
+                             Integer(min=1))
 
 
 @dataclass

@@ -8,7 +8,7 @@ import torch
 
 from conftest import compose_config, fixed_batch
 from pixel_b2pd.agents.base import Batch
-from pixel_b2pd.agents.nnac import nearest
+from pixel_b2pd.agents.nnac import InvertedFileIndex, Transitions, nearest
 from pixel_b2pd.config import make_agent
 from pixel_b2pd.envs.base import TimeStep
 from pixel_b2pd.replay import ReplayBuffer
@@ -30,6 +30,46 @@ def test_the_search_finds_each_querys_nearest_key_across_blocks(monkeypatch):
     assert torch.allclose(distance, brute.min(dim=1).values)
 
 
+def clustered_keys(count: int, generator: torch.Generator) -> torch.Tensor:
+    """Keys around 50 centres, as a replay's [s; a] gather around the states an agent visits."""
+    centres = 3 * torch.randn(50, 23, generator=generator)
+    return centres[torch.randint(50, (count,), generator=generator)] + torch.randn(count, 23, generator=generator)
+
+
+def test_the_inverted_file_index_searching_every_bucket_finds_what_the_exact_search_finds():
+    generator = torch.Generator().manual_seed(1)
+    keys = clustered_keys(5000, generator)
+    queries = keys[:40] + 0.3 * torch.randn(40, 23, generator=generator)
+    index, distance = InvertedFileIndex(keys, lists=32, probes=32).search(queries)
+    exact_index, exact_distance = nearest(queries, keys)
+    assert torch.equal(index, exact_index)
+    assert torch.allclose(distance, exact_distance, atol=1e-4)
+
+
+def test_the_inverted_file_index_probing_a_few_buckets_finds_most_nearest_keys_and_reports_true_distances():
+    generator = torch.Generator().manual_seed(2)
+    keys = clustered_keys(20_000, generator)
+    queries = keys[torch.randint(20_000, (200,), generator=generator)] + 0.3 * torch.randn(200, 23,
+                                                                                            generator=generator)
+    ivf = InvertedFileIndex(keys, lists=128, probes=4)
+    index, distance = ivf.search(queries)
+    exact_index, exact_distance = nearest(queries, keys)
+    assert (index == exact_index).float().mean() >= 0.95
+    assert torch.allclose(distance, (queries - keys[index]).norm(dim=1), atol=1e-4), "the distance of the key found"
+    assert (distance >= exact_distance - 1e-3).all(), "never nearer than the nearest"
+    assert sum(ivf.counts) == 20_000 and max(ivf.counts) < 20_000 / 4, "every key in one bucket, none holds most"
+
+
+def test_transitions_search_exactly_up_to_the_limit_and_by_the_index_beyond_it():
+    replay = filled_replay(60)
+    exact = Transitions(replay, 1.0, torch.device("cpu"), exact_limit=60, ivf_lists=4, ivf_probes=4)
+    indexed = Transitions(replay, 1.0, torch.device("cpu"), exact_limit=59, ivf_lists=4, ivf_probes=4)
+    assert exact.index is None and isinstance(indexed.index, InvertedFileIndex)
+    queries = torch.randn(8, 2, generator=torch.Generator().manual_seed(3))
+    assert torch.equal(exact.nearest(queries)[0], nearest(queries, exact.keys)[0])
+    assert torch.equal(indexed.nearest(queries)[0], exact.nearest(queries)[0]), "all 4 buckets probed: exact"
+
+
 class Chain:
     """Stored transitions of a 1-D walk: state k, action 0, reward k, to state k + 1; the last one terminal."""
 
@@ -39,6 +79,9 @@ class Chain:
         self.discount = torch.ones(length)
         self.discount[-1] = 0.0
         self.next_obs = torch.arange(1, length + 1, dtype=torch.float32).unsqueeze(1)
+
+    def nearest(self, queries: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return nearest(queries, self.keys)
 
 
 def test_the_value_chains_stored_rewards_and_the_lipschitz_bonus_of_each_neighbours_distance():

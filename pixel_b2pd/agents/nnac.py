@@ -58,10 +58,57 @@ def nearest(queries: torch.Tensor, keys: torch.Tensor) -> tuple[torch.Tensor, to
     return best_index, best_distance
 
 
-class Transitions:
-    """The replay's one-step transitions as tensors, keyed by [s; a] for the nearest-neighbour search."""
+class InvertedFileIndex:
+    """An approximate nearest-neighbour index: the keys bucketed by the nearest of ``lists`` k-means centroids.
 
-    def __init__(self, replay: ReplayBuffer, reward_scale: float, device: torch.device):
+    A query is compared exactly with the keys of its ``probes`` nearest buckets only, so its answer is the true
+    nearest key unless that key sits in a bucket it did not probe; the cost per query falls from every key to
+    about ``probes / lists`` of them. With ``probes >= lists`` the search is exact.
+    """
+
+    def __init__(self, keys: torch.Tensor, lists: int, probes: int, iterations: int = 10, seed: int = 0):
+        generator = torch.Generator().manual_seed(seed)
+        lists = min(lists, keys.shape[0])
+        # Lloyd's k-means on a sample: 64 keys per centroid place the centroids as well as all of them would.
+        sample = keys[torch.randperm(keys.shape[0], generator=generator)[:64 * lists].to(keys.device)]
+        centroids = sample[:lists].clone()
+        for _ in range(iterations):
+            assignment, _ = nearest(sample, centroids)
+            counts = torch.bincount(assignment, minlength=lists)
+            sums = torch.zeros_like(centroids).index_add_(0, assignment, sample)
+            filled = counts > 0
+            centroids[filled] = sums[filled] / counts[filled].unsqueeze(1).to(sums.dtype)
+        assignment, _ = nearest(keys, centroids)
+        self.order = torch.argsort(assignment, stable=True)   # position in the bucketed keys -> index in keys
+        self.bucketed = keys[self.order]
+        self.positions = torch.arange(keys.shape[0], device=keys.device)
+        self.counts = torch.bincount(assignment, minlength=lists).tolist()
+        self.starts = [0]
+        for count in self.counts[:-1]:
+            self.starts.append(self.starts[-1] + count)
+        self.centroids, self.probes = centroids, min(probes, lists)
+
+    def search(self, queries: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(index, Euclidean distance) of each query's nearest key among its probed buckets."""
+        probed = torch.cdist(queries, self.centroids).topk(self.probes, dim=1, largest=False).indices.tolist()
+        indices, distances = [], []
+        for query, buckets in zip(queries, probed):
+            rows = torch.cat([self.positions[self.starts[b]:self.starts[b] + self.counts[b]] for b in buckets])
+            index, distance = nearest(query.unsqueeze(0), self.bucketed[rows])
+            indices.append(self.order[rows[index]])
+            distances.append(distance)
+        return torch.cat(indices), torch.cat(distances)
+
+
+class Transitions:
+    """The replay's one-step transitions as tensors, keyed by [s; a] for the nearest-neighbour search.
+
+    The search is exact over every key while there are at most ``exact_limit`` of them, and an inverted-file
+    index (approximate, ``ivf_lists`` buckets of which ``ivf_probes`` are searched) beyond.
+    """
+
+    def __init__(self, replay: ReplayBuffer, reward_scale: float, device: torch.device, exact_limit: int,
+                 ivf_lists: int, ivf_probes: int):
         arrays = replay.one_step_transitions()
 
         def tensor(name: str) -> torch.Tensor:
@@ -71,6 +118,13 @@ class Transitions:
         self.reward = reward_scale * tensor("reward")
         self.discount = tensor("discount")
         self.next_obs = tensor("next_obs").flatten(1)
+        self.index = (InvertedFileIndex(self.keys, ivf_lists, ivf_probes) if len(self) > exact_limit else None)
+
+    def nearest(self, queries: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(index, distance) of each query's nearest stored key (exact, or by the index beyond ``exact_limit``)."""
+        if self.index is None:
+            return nearest(queries, self.keys)
+        return self.index.search(queries)
 
     def __len__(self) -> int:
         return self.keys.shape[0]
@@ -85,7 +139,8 @@ class NNAC(Extension):
                  episodes: int, horizon: int, lipschitz: float, reward_scale: float, negative_scale: float,
                  actor_weight: float, critic_weight: float, anchor_std: float, probe_noise: float,
                  probe_noise_clip: float, minibatches: int, minibatch_size: int, replay_batches: int,
-                 target_tau: float, grad_clip: float, discount: float, adam_impl: str):
+                 target_tau: float, grad_clip: float, discount: float, exact_limit: int, ivf_lists: int,
+                 ivf_probes: int, adam_impl: str):
         super().__init__()
         if feature_dim is not None:
             raise ValueError("NNAC searches the states themselves: use it with obs=state.")
@@ -95,6 +150,7 @@ class NNAC(Extension):
         self.probe_noise, self.probe_noise_clip = probe_noise, probe_noise_clip
         self.minibatches, self.minibatch_size, self.replay_batches = minibatches, minibatch_size, replay_batches
         self.target_tau, self.grad_clip, self.discount = target_tau, grad_clip, discount
+        self.exact_limit, self.ivf_lists, self.ivf_probes = exact_limit, ivf_lists, ivf_probes
         self.device = device
         self.episodes_seen = 0
         self.td_buffer: dict[str, torch.Tensor] = {}   # the transitions whose delta was positive, with it
@@ -117,7 +173,7 @@ class NNAC(Extension):
             mean = policy(states)
             noise = (torch.randn_like(mean) * self.probe_noise).clamp(-self.probe_noise_clip, self.probe_noise_clip)
             probe = torch.cat([states, (mean + noise).clamp(-1.0, 1.0)], dim=1)
-            index, distance = nearest(probe, transitions.keys)
+            index, distance = transitions.nearest(probe)
             value = value + scale * (transitions.reward[index] + self.lipschitz * distance)
             scale = scale * self.discount * transitions.discount[index]
             states = transitions.next_obs[index]
@@ -169,7 +225,8 @@ class NNAC(Extension):
         if not learning or self.episodes_seen >= self.episodes:
             return {}
         self.episodes_seen += 1
-        transitions = Transitions(replay, self.reward_scale, self.device)
+        transitions = Transitions(replay, self.reward_scale, self.device, self.exact_limit, self.ivf_lists,
+                                  self.ivf_probes)
 
         def policy(states: torch.Tensor) -> torch.Tensor:
             return agent.policy(states, step).mean

@@ -1,7 +1,9 @@
 """What NNAC's episode-end block and its nearest-neighbour search cost as the replay grows (one thread, CPU).
 
 Usage, from the repository's root: ``python docs/results/baselines/nnac_cost.py``. Synthetic halfcheetah-shaped
-transitions (17-dimensional states, 6-dimensional actions, 1,000-step episodes); prints one line per size.
+transitions (17-dimensional states, 6-dimensional actions, 1,000-step episodes); prints one line per size, then
+the search's cost exact and with the inverted-file index (its default buckets and probes) beyond the exact limit,
+on keys clustered as a replay's are, with the index's build time and the fraction of queries it answers exactly.
 """
 
 import time
@@ -11,7 +13,7 @@ import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
 
-from pixel_b2pd.agents.nnac import nearest
+from pixel_b2pd.agents.nnac import InvertedFileIndex, nearest
 from pixel_b2pd.config import install, make_agent
 from pixel_b2pd.envs.base import TimeStep
 from pixel_b2pd.replay import ReplayBuffer
@@ -43,12 +45,31 @@ def main() -> None:
         start = time.perf_counter()
         agent.end_of_episode(replay, step=10_000, learning=True)
         print(f"{stored:>9,} stored transitions: one episode-end block {time.perf_counter() - start:6.2f} s")
+    options = cfg.agent.nnac
+    generator = torch.Generator().manual_seed(0)
+    centres = 3 * torch.randn(1000, STATE + ACTION, generator=generator)
     for keys in (100_000, 1_000_000):
-        table, queries = torch.randn(keys, STATE + ACTION), torch.randn(4, STATE + ACTION)
+        table = centres[torch.randint(1000, (keys,), generator=generator)] + torch.randn(keys, STATE + ACTION,
+                                                                                         generator=generator)
+        queries = table[torch.randint(keys, (4,), generator=generator)] + 0.3 * torch.randn(4, STATE + ACTION,
+                                                                                           generator=generator)
         start = time.perf_counter()
         for _ in range(23):   # one minibatch's delta: V_0 (12 steps) and V_1 (11 steps) of 4 transitions
-            nearest(queries, table)
-        print(f"{keys:>9,} keys: one minibatch's delta, its searches alone {time.perf_counter() - start:6.2f} s")
+            exact, _ = nearest(queries, table)
+        exact_s = time.perf_counter() - start
+        start = time.perf_counter()
+        index = InvertedFileIndex(table, options.ivf_lists, options.ivf_probes)
+        build_s = time.perf_counter() - start
+        start = time.perf_counter()
+        for _ in range(23):
+            found, _ = index.search(queries)
+        ivf_s = time.perf_counter() - start
+        many = table[torch.randint(keys, (400,), generator=generator)] + 0.3 * torch.randn(400, STATE + ACTION,
+                                                                                          generator=generator)
+        recall = (index.search(many)[0] == nearest(many, table)[0]).float().mean().item()
+        print(f"{keys:>9,} keys: one minibatch's delta, its searches alone: exact {exact_s:6.2f} s, "
+              f"index {ivf_s:6.3f} s ({exact_s / ivf_s:5.1f}x less; built in {build_s:5.2f} s once per block, "
+              f"exact for {recall:.0%} of queries)")
 
 
 if __name__ == "__main__":
