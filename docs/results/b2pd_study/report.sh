@@ -21,13 +21,22 @@ stage1() {
   rm -r "$scratch"
   echo "### Diagnostics, averaged over the updates between 25k and 30k frames"
   analysis table "$S" --labels folder --last 1 --decimals 2 \
-      --column alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_positive_frac
+      --column alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_beats_mode_frac,anchor_positive_frac
   main=("$S/sac" "$S/sac_fixed" "$S/b2pd_nll" "$S/b2pd_nll_prior" "$S/b2pd_kl_sg_prior" "$S/b2pd_rkl_prior"
         "$S/b2pd_mse_prior" "$S/b2pd_mse_sample_prior")
   analysis curves "${main[@]}" --labels folder --out "$here/figures" > /dev/null
   analysis b2pd-diagnostics "$S/sac" "$S/b2pd_nll" "$S/b2pd_nll_prior" "$S/b2pd_kl_sg" "$S/b2pd_kl_sg_prior" \
       "$S/b2pd_rkl" "$S/b2pd_rkl_prior" --labels folder --out "$here/figures" > /dev/null
   analysis toy-heatmap "${main[@]}" --labels folder --checkpoints 30000 --out "$here/figures" > /dev/null
+  # The fixed temperature with either prior, and the prior's options one at a time (rkl, the tuned temperature).
+  local fixed=("$S/sac_fixed") reading option
+  for reading in nll kl_sg rkl mse mse_sample; do fixed+=("$S/b2pd_${reading}_fixed" "$S/b2pd_${reading}_prior_fixed"); done
+  analysis curves "${fixed[@]}" --labels folder --out "$here/figures/fixed" > /dev/null
+  local options=("$S/b2pd_rkl")
+  for option in unclipped kl_mean kl_half q_normalize; do options+=("$S/b2pd_rkl_$option"); done
+  options+=("$S/b2pd_rkl_prior" "$S/b2pd_rkl_prior_zeta_positive" "$S/b2pd_rkl_prior_policy_mean")
+  analysis b2pd-diagnostics "${options[@]}" --labels folder --out "$here/figures/prior_options" > /dev/null
+  analysis curves "${options[@]}" --labels folder --out "$here/figures/prior_options" > /dev/null
 }
 
 stage2() {
