@@ -28,7 +28,8 @@ stage1() {
   analysis b2pd-diagnostics "$S/sac" "$S/b2pd_nll" "$S/b2pd_nll_prior" "$S/b2pd_kl_sg" "$S/b2pd_kl_sg_prior" \
       "$S/b2pd_rkl" "$S/b2pd_rkl_prior" --labels folder --out "$here/figures" > /dev/null
   analysis toy-heatmap "${main[@]}" --labels folder --checkpoints 30000 --out "$here/figures" > /dev/null
-  # The fixed temperature with either prior, and the prior's options one at a time (rkl, the tuned temperature).
+  # The fixed temperature with either prior; the prior's options one at a time (rkl, the tuned temperature)
+  # between the shipped and the non-collapsing prior, and the latter's two zeta alternatives.
   local fixed=("$S/sac_fixed") reading option
   for reading in nll kl_sg rkl mse mse_sample; do fixed+=("$S/b2pd_${reading}_fixed" "$S/b2pd_${reading}_prior_fixed"); done
   analysis curves "${fixed[@]}" --labels folder --out "$here/figures/fixed" > /dev/null
