@@ -144,6 +144,23 @@ def test_several_columns_side_by_side(tmp_path, capsys):
     assert "| configuration | alpha | prior_kl |" in capsys.readouterr().out
 
 
+def test_until_scores_a_longer_run_at_an_earlier_checkpoint(tmp_path, capsys):
+    # Evaluations at 0, 1000, ..., 4000; at frame 2000 the last two read are 2.0 and 3.0, those after unread.
+    for seed in (1, 2):
+        make_run(tmp_path, "toy", "sac", seed, [1.0, 2.0, 3.0, 40.0, 50.0], suite="toy",
+                 eval_columns={"alpha": [0.9, 0.8, 0.7, 0.1, 0.1]})
+    run = find_runs([tmp_path], until=2000).runs[0]
+    assert list(run.eval["frame"]) == [0, 1000, 2000]
+    assert run.score(2) == 2.5 and run.score(1, "alpha") == 0.7
+    assert find_runs([tmp_path]).runs[0].score(2) == 45.0, "without until, every evaluation"
+    assert main(["table", str(tmp_path), "--last", "1", "--until", "2000", "--no-aggregates"]) == 0
+    printed = capsys.readouterr().out
+    assert "| toy | **3.0 ± 0.0 (n=2)** |" in printed and "as it stood at frame 2000" in printed
+    assert main(["table", str(tmp_path), "--column", "alpha,episode_reward", "--last", "1", "--until", "2500"]) == 0
+    printed = capsys.readouterr().out
+    assert "| sac | 0.7 ± 0.0 (n=2) | 3.0 ± 0.0 (n=2) |" in printed and "as it stood at frame 2500" in printed
+
+
 def test_duplicate_runs_keep_the_one_with_most_evaluations(tmp_path):
     make_run(tmp_path / "a", "toy", "sac", 1, [1.0, 2.0], suite="toy")
     make_run(tmp_path / "b", "toy", "sac", 1, [5.0], suite="toy")

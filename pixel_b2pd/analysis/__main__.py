@@ -21,7 +21,7 @@ def _score_range(text: str) -> tuple[str, tuple[float, float]]:
 def _table(args: argparse.Namespace) -> None:
     from pixel_b2pd.analysis import table
 
-    runset = find_runs(args.paths, labels=args.labels)
+    runset = find_runs(args.paths, labels=args.labels, until=args.until)
     columns = args.column.split(",")
     if len(columns) > 1:
         print(table.columns_table(runset, columns, args.last, args.decimals, args.latex), end="")
@@ -108,6 +108,8 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("--labels", choices=LABELS, default="variant",
                        help="columns by agent and options (variant) or by the run's parent folder (folder)")
     table.add_argument("--last", type=int, default=10, help="evaluations averaged into a run's score (10)")
+    table.add_argument("--until", type=int, default=None, metavar="FRAME",
+                       help="score each run as it stood at FRAME: its evaluations after it are not read")
     table.add_argument("--decimals", type=int, default=1)
     table.add_argument("--no-aggregates", action="store_true", help="only the per-task table")
     table.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the aggregates (2000)")

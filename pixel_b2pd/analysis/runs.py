@@ -43,10 +43,12 @@ class Run:
     meta: dict | None = None
     label: str = ""
     row: str = ""
+    until: int | None = None   # the last frame read from eval.csv (None: every evaluation)
 
     @functools.cached_property
     def eval(self) -> pd.DataFrame:
-        return _read_csv(self.path / "eval.csv")
+        evals = _read_csv(self.path / "eval.csv")
+        return evals if self.until is None else evals[evals["frame"] <= self.until].reset_index(drop=True)
 
     @functools.cached_property
     def train(self) -> pd.DataFrame:
@@ -129,6 +131,10 @@ class RunSet:
     def notes(self) -> list[str]:
         """Lines telling the reader what the numbers do not include."""
         lines = []
+        checkpoints = {run.until for run in self.runs if run.until is not None}
+        if checkpoints:
+            lines.append(f"Each run as it stood at frame {', '.join(map(str, sorted(checkpoints)))}: its later "
+                         "evaluations are not read.")
         if self.common_variant:
             lines.append("All runs set: " + " ".join(self.common_variant))
         unfinished = [r for r in self.runs if not r.finished]
@@ -148,12 +154,15 @@ class RunSet:
 LABELS = ("variant", "folder")
 
 
-def find_runs(paths: list[Path] | list[str], require_evals: bool = True, labels: str = "variant") -> RunSet:
+def find_runs(paths: list[Path] | list[str], require_evals: bool = True, labels: str = "variant",
+              until: int | None = None) -> RunSet:
     """Every run below ``paths``, labelled; runs without evaluations are set aside when ``require_evals``.
 
     ``labels="variant"`` labels a run by its agent and distinguishing options;
     ``"folder"`` by the name of the folder that holds it (a study's
     ``<configuration>/s<seed>`` layout), for options too many to read as a label.
+    ``until`` reads each run's evaluations up to that frame only, to score a
+    longer run at an earlier checkpoint.
     """
     found: dict[Path, Run] = {}
     for root in map(Path, paths):
@@ -163,6 +172,7 @@ def find_runs(paths: list[Path] | list[str], require_evals: bool = True, labels:
         for path in _run_dirs(root):
             run = _load_run(path)
             if run is not None:
+                run.until = until
                 found[path.resolve()] = run
     if not found:
         raise NoRunsError(

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Regenerates one stage's tables (printed, Markdown) and figures (figures/) of docs/results/b2pd_study.md from
-# the run logs committed under stage<STAGE>/. Usage: bash report.sh STAGE   (1, 2 or 2_100k)
-# Stage 2_100k reads the backbones' and the default b2pd agents' runs from the baselines' logs
+# the run logs committed under stage<STAGE>/. Usage: bash report.sh STAGE   (1, 1_100k, 2 or 2_100k)
+# Stage 1_100k scores its runs at each of the paper's checkpoints (30k, 50k, 100k frames). Stage 2_100k reads the backbones' and the default b2pd agents' runs from the baselines' logs
 # (docs/results/baselines/runs, the same runs serve both) and its ablations from stage2_100k/.
 set -euo pipefail
-stage=${1:?usage: report.sh STAGE (1, 2 or 2_100k)}
+stage=${1:?usage: report.sh STAGE (1, 1_100k, 2 or 2_100k)}
 here="$(cd "$(dirname "$0")" && pwd)"
 S="$here/stage$stage"
 cd "$here/../../.."
@@ -38,6 +38,26 @@ stage1() {
   options+=("$S/b2pd_rkl_prior" "$S/b2pd_rkl_prior_zeta_positive" "$S/b2pd_rkl_prior_policy_mean")
   analysis b2pd-diagnostics "${options[@]}" --labels folder --out "$here/figures/prior_options" > /dev/null
   analysis curves "${options[@]}" --labels folder --out "$here/figures/prior_options" > /dev/null
+}
+
+stage1_100k() {
+  local frames
+  for frames in 30000 50000 100000; do
+    echo "### Return at ${frames%000}k frames"
+    analysis table "$S" --labels folder --transpose --last 1 --until "$frames" --no-aggregates
+  done
+  echo "### Mean return over the 21 evaluations from 0 to 100k frames (how early it learns)"
+  analysis table "$S" --labels folder --transpose --last 21 --no-aggregates
+  echo "### Where the 100 recorded episodes end at each checkpoint"
+  scratch=$(mktemp -d)
+  analysis toy-heatmap "$S" --labels folder --checkpoints 30000,50000,100000 --endings --out "$scratch" | grep '^|'
+  rm -r "$scratch"
+  echo "### Diagnostics, averaged over the updates between 95k and 100k frames"
+  analysis table "$S" --labels folder --last 1 --decimals 2 \
+      --column alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_beats_mode_frac,anchor_positive_frac
+  analysis curves "$S" --labels folder --out "$here/figures/100k" > /dev/null
+  analysis b2pd-diagnostics "$S" --labels folder --out "$here/figures/100k" > /dev/null
+  analysis toy-heatmap "$S" --labels folder --checkpoints 30000,50000,100000 --out "$here/figures/100k" > /dev/null
 }
 
 stage2() {
@@ -75,7 +95,8 @@ stage2_100k() {
 
 case "$stage" in
   1) stage1 ;;
+  1_100k) stage1_100k ;;
   2) stage2 ;;
   2_100k) stage2_100k ;;
-  *) echo "report.sh: no stage $stage (1, 2 or 2_100k)" >&2; exit 2 ;;
+  *) echo "report.sh: no stage $stage (1, 1_100k, 2 or 2_100k)" >&2; exit 2 ;;
 esac
