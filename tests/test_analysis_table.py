@@ -159,6 +159,11 @@ def test_until_scores_a_longer_run_at_an_earlier_checkpoint(tmp_path, capsys):
     assert main(["table", str(tmp_path), "--column", "alpha,episode_reward", "--last", "1", "--until", "2500"]) == 0
     printed = capsys.readouterr().out
     assert "| sac | 0.7 ± 0.0 (n=2) | 3.0 ± 0.0 (n=2) |" in printed and "as it stood at frame 2500" in printed
+    assert "end before that frame" not in printed
+    behind = make_run(tmp_path, "toy", "sac", 3, [1.0, 2.0], suite="toy")   # evaluated up to 1000 only
+    assert main(["table", str(tmp_path), "--last", "1", "--until", "2000", "--no-aggregates"]) == 0
+    assert f"1 run(s) end before that frame and are scored at their last evaluation: {behind}" in \
+        capsys.readouterr().out
 
 
 def test_duplicate_runs_keep_the_one_with_most_evaluations(tmp_path):

@@ -46,8 +46,13 @@ class Run:
     until: int | None = None   # the last frame read from eval.csv (None: every evaluation)
 
     @functools.cached_property
+    def logged_evals(self) -> pd.DataFrame:
+        """Every evaluation eval.csv holds, ``until`` or not."""
+        return _read_csv(self.path / "eval.csv")
+
+    @functools.cached_property
     def eval(self) -> pd.DataFrame:
-        evals = _read_csv(self.path / "eval.csv")
+        evals = self.logged_evals
         return evals if self.until is None else evals[evals["frame"] <= self.until].reset_index(drop=True)
 
     @functools.cached_property
@@ -135,6 +140,10 @@ class RunSet:
         if checkpoints:
             lines.append(f"Each run as it stood at frame {', '.join(map(str, sorted(checkpoints)))}: its later "
                          "evaluations are not read.")
+        behind = [r for r in self.runs if r.until is not None and r.logged_evals["frame"].iloc[-1] < r.until]
+        if behind:
+            lines.append(f"{len(behind)} run(s) end before that frame and are scored at their last evaluation: "
+                         + ", ".join(str(r.path) for r in behind))
         if self.common_variant:
             lines.append("All runs set: " + " ".join(self.common_variant))
         unfinished = [r for r in self.runs if not r.finished]
