@@ -164,6 +164,9 @@ def test_until_scores_a_longer_run_at_an_earlier_checkpoint(tmp_path, capsys):
     assert main(["table", str(tmp_path), "--last", "1", "--until", "2000", "--no-aggregates"]) == 0
     assert f"1 run(s) end before that frame and are scored at their last evaluation: {behind}" in \
         capsys.readouterr().out
+    (behind / "eval.csv").write_text("frame,episode_reward\n")   # no evaluation yet: behind, not an error
+    unevaluated = find_runs([tmp_path], require_evals=False, until=2000)
+    assert f"1 run(s) end before that frame and are scored at their last evaluation: {behind}" in unevaluated.notes()
 
 
 def test_duplicate_runs_keep_the_one_with_most_evaluations(tmp_path):

@@ -140,7 +140,8 @@ class RunSet:
         if checkpoints:
             lines.append(f"Each run as it stood at frame {', '.join(map(str, sorted(checkpoints)))}: its later "
                          "evaluations are not read.")
-        behind = [r for r in self.runs if r.until is not None and r.logged_evals["frame"].iloc[-1] < r.until]
+        behind = [r for r in self.runs if r.until is not None
+                  and (r.logged_evals.empty or r.logged_evals["frame"].iloc[-1] < r.until)]
         if behind:
             lines.append(f"{len(behind)} run(s) end before that frame and are scored at their last evaluation: "
                          + ", ".join(str(r.path) for r in behind))

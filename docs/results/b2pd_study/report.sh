@@ -1,14 +1,25 @@
 #!/usr/bin/env bash
 # Regenerates one stage's tables (printed, Markdown) and figures (figures/) of docs/results/b2pd_study.md from
 # the run logs committed under stage<STAGE>/. Usage: bash report.sh STAGE   (1, 1_100k, 2 or 2_100k)
-# Stage 1_100k scores its runs at each of the paper's checkpoints (30k, 50k, 100k frames). Stage 2_100k reads the backbones' and the default b2pd agents' runs from the baselines' logs
-# (docs/results/baselines/runs, the same runs serve both) and its ablations from stage2_100k/.
+# Stage 1_100k scores its runs at each of the paper's checkpoints (30k, 50k, 100k frames). Stage 2_100k reads
+# the backbones' and the default b2pd agents' runs from the baselines' logs (docs/results/baselines/runs, the
+# same runs serve both) and its ablations from stage2_100k/.
 set -euo pipefail
 stage=${1:?usage: report.sh STAGE (1, 1_100k, 2 or 2_100k)}
 here="$(cd "$(dirname "$0")" && pwd)"
 S="$here/stage$stage"
 cd "$here/../../.."
 analysis() { python -m pixel_b2pd.analysis "$@"; }
+# Stage 1's diagnostics columns, in its tables' order.
+toy_diagnostics=alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_beats_mode_frac,anchor_positive_frac
+
+# The table of where each configuration's recorded episodes end, at the CHECKPOINTS given (its figure discarded).
+endings() {
+  local scratch
+  scratch=$(mktemp -d)
+  analysis toy-heatmap "$S" --labels folder --checkpoints "$1" --endings --out "$scratch" | grep '^|'
+  rm -r "$scratch"
+}
 
 stage1() {
   echo "### Return at 30k frames (the last evaluation)"
@@ -16,12 +27,9 @@ stage1() {
   echo "### Mean return over the 7 evaluations from 0 to 30k frames (how early it learns)"
   analysis table "$S" --labels folder --transpose --last 7 --no-aggregates
   echo "### Where the 100 recorded episodes at 30k end"
-  scratch=$(mktemp -d)
-  analysis toy-heatmap "$S" --labels folder --checkpoints 30000 --endings --out "$scratch" | grep '^|'
-  rm -r "$scratch"
+  endings 30000
   echo "### Diagnostics, averaged over the updates between 25k and 30k frames"
-  analysis table "$S" --labels folder --last 1 --decimals 2 \
-      --column alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_beats_mode_frac,anchor_positive_frac
+  analysis table "$S" --labels folder --last 1 --decimals 2 --column "$toy_diagnostics"
   main=("$S/sac" "$S/sac_fixed" "$S/b2pd_nll" "$S/b2pd_nll_prior" "$S/b2pd_kl_sg_prior" "$S/b2pd_rkl_prior"
         "$S/b2pd_mse_prior" "$S/b2pd_mse_sample_prior")
   analysis curves "${main[@]}" --labels folder --out "$here/figures" > /dev/null
@@ -49,12 +57,9 @@ stage1_100k() {
   echo "### Mean return over the 21 evaluations from 0 to 100k frames (how early it learns)"
   analysis table "$S" --labels folder --transpose --last 21 --no-aggregates
   echo "### Where the 100 recorded episodes end at each checkpoint"
-  scratch=$(mktemp -d)
-  analysis toy-heatmap "$S" --labels folder --checkpoints 30000,50000,100000 --endings --out "$scratch" | grep '^|'
-  rm -r "$scratch"
+  endings 30000,50000,100000
   echo "### Diagnostics, averaged over the updates between 95k and 100k frames"
-  analysis table "$S" --labels folder --last 1 --decimals 2 \
-      --column alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_beats_mode_frac,anchor_positive_frac
+  analysis table "$S" --labels folder --last 1 --decimals 2 --column "$toy_diagnostics"
   analysis curves "$S" --labels folder --out "$here/figures/100k" > /dev/null
   analysis b2pd-diagnostics "$S" --labels folder --out "$here/figures/100k" > /dev/null
   analysis toy-heatmap "$S" --labels folder --checkpoints 30000,50000,100000 --out "$here/figures/100k" > /dev/null
