@@ -146,7 +146,7 @@ def write_toy_heatmap(runset: RunSet, out_dir: Path, checkpoints=DEFAULT_CHECKPO
     if not states:
         raise NoTrajectoriesError(
             "No toy run below the given folders has trajectories at the checkpoints "
-            f"{', '.join(map(str, checkpoints))}. Train with task=toy obs=state "
+            f"{', '.join(map(str, checkpoints))}. Train with task=toy (obs=state or obs=pixels) "
             f"trajectory_checkpoints=[{','.join(map(str, checkpoints))}] (or pass --checkpoints with the frames "
             "the runs recorded: their trajectories/frame_<frame>.npz files)."
         )

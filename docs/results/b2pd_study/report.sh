@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Regenerates one stage's tables (printed, Markdown) and figures (figures/) of docs/results/b2pd_study.md from
-# the run logs committed under stage<STAGE>/. Usage: bash report.sh STAGE   (1, 1_100k, 2 or 2_100k)
+# the run logs committed under stage<STAGE>/. Usage: bash report.sh STAGE   (1, 1_100k, 2, 2_100k or 3)
 # Stage 1_100k scores its runs at each of the paper's checkpoints (30k, 50k, 100k frames). Stage 2_100k reads
 # the backbones' and the default b2pd agents' runs from the baselines' logs (docs/results/baselines/runs, the
-# same runs serve both) and its ablations from stage2_100k/.
+# same runs serve both) and its ablations from stage2_100k/. Stage 3 (pixels) writes its figures to
+# figures/pixels/.
 set -euo pipefail
-stage=${1:?usage: report.sh STAGE (1, 1_100k, 2 or 2_100k)}
+stage=${1:?usage: report.sh STAGE (1, 1_100k, 2, 2_100k or 3)}
 here="$(cd "$(dirname "$0")" && pwd)"
 S="$here/stage$stage"
 cd "$here/../../.."
@@ -98,10 +99,26 @@ stage2_100k() {
   analysis curves "${runs[@]}" --labels folder --out "$here/figures/100k" > /dev/null
 }
 
+stage3() {
+  echo "### Return at 30k frames (the last evaluation)"
+  analysis table "$S" --labels folder --transpose --last 1 --no-aggregates
+  echo "### Mean return over the 7 evaluations from 0 to 30k frames (how early it learns)"
+  analysis table "$S" --labels folder --transpose --last 7 --no-aggregates
+  echo "### Where the 100 recorded episodes at 30k end"
+  endings 30000
+  # DrQ-v2 has no temperature: its exploration std follows a schedule.
+  echo "### Diagnostics, averaged over the updates between 25k and 30k frames"
+  analysis table "$S" --labels folder --last 1 --decimals 2 --column "${toy_diagnostics#alpha,},zeta_mean,distill_loss"
+  analysis curves "$S" --labels folder --out "$here/figures/pixels" > /dev/null
+  analysis b2pd-diagnostics "$S" --labels folder --out "$here/figures/pixels" > /dev/null
+  analysis toy-heatmap "$S" --labels folder --checkpoints 30000 --out "$here/figures/pixels" > /dev/null
+}
+
 case "$stage" in
   1) stage1 ;;
   1_100k) stage1_100k ;;
   2) stage2 ;;
   2_100k) stage2_100k ;;
-  *) echo "report.sh: no stage $stage (1, 1_100k, 2 or 2_100k)" >&2; exit 2 ;;
+  3) stage3 ;;
+  *) echo "report.sh: no stage $stage (1, 1_100k, 2, 2_100k or 3)" >&2; exit 2 ;;
 esac
