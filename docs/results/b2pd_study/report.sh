@@ -22,7 +22,9 @@ endings() {
   rm -r "$scratch"
 }
 
-stage1() {
+# The tables of a toy stage run to 30k frames (stages 1 and 3): the return at 30k, the mean over its 7
+# evaluations, where its recorded episodes end, and the diagnostics COLUMNS given.
+toy_tables_30k() {
   echo "### Return at 30k frames (the last evaluation)"
   analysis table "$S" --labels folder --transpose --last 1 --no-aggregates
   echo "### Mean return over the 7 evaluations from 0 to 30k frames (how early it learns)"
@@ -30,7 +32,11 @@ stage1() {
   echo "### Where the 100 recorded episodes at 30k end"
   endings 30000
   echo "### Diagnostics, averaged over the updates between 25k and 30k frames"
-  analysis table "$S" --labels folder --last 1 --decimals 2 --column "$toy_diagnostics"
+  analysis table "$S" --labels folder --last 1 --decimals 2 --column "$1"
+}
+
+stage1() {
+  toy_tables_30k "$toy_diagnostics"
   main=("$S/sac" "$S/sac_fixed" "$S/b2pd_nll" "$S/b2pd_nll_prior" "$S/b2pd_kl_sg_prior" "$S/b2pd_rkl_prior"
         "$S/b2pd_mse_prior" "$S/b2pd_mse_sample_prior")
   analysis curves "${main[@]}" --labels folder --out "$here/figures" > /dev/null
@@ -100,15 +106,8 @@ stage2_100k() {
 }
 
 stage3() {
-  echo "### Return at 30k frames (the last evaluation)"
-  analysis table "$S" --labels folder --transpose --last 1 --no-aggregates
-  echo "### Mean return over the 7 evaluations from 0 to 30k frames (how early it learns)"
-  analysis table "$S" --labels folder --transpose --last 7 --no-aggregates
-  echo "### Where the 100 recorded episodes at 30k end"
-  endings 30000
   # DrQ-v2 has no temperature: its exploration std follows a schedule.
-  echo "### Diagnostics, averaged over the updates between 25k and 30k frames"
-  analysis table "$S" --labels folder --last 1 --decimals 2 --column "${toy_diagnostics#alpha,},zeta_mean,distill_loss"
+  toy_tables_30k "${toy_diagnostics#alpha,},zeta_mean,distill_loss"
   analysis curves "$S" --labels folder --out "$here/figures/pixels" > /dev/null
   analysis b2pd-diagnostics "$S" --labels folder --out "$here/figures/pixels" > /dev/null
   analysis toy-heatmap "$S" --labels folder --checkpoints 30000 --out "$here/figures/pixels" > /dev/null
