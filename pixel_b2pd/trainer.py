@@ -23,7 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 from pixel_b2pd import provenance
 from pixel_b2pd import snapshot as snap
 from pixel_b2pd.agents.base import ActorCriticAgent, Batch
-from pixel_b2pd.build import build
+from pixel_b2pd.build import EVAL_SEED_OFFSET, build
 from pixel_b2pd.config import store_options
 from pixel_b2pd.envs import TimeStep
 from pixel_b2pd.envs.base import Env
@@ -297,16 +297,20 @@ class Workspace:
             ) from None
         self.replay.prune(self.run_dir / "replay", payload["replay"])
         self.last_snapshot_frame = self.global_frame
-        # The simulator's own state is not in the snapshot: training restarts with a fresh episode from an
-        # environment seeded by the episode count, so that it does not replay the run's first episodes.
-        self.train_env.close()
-        self.parts.train_env = self.parts.make_env(
-            int(np.random.SeedSequence([self.cfg.seed, self.counters.global_episode]).generate_state(1)[0]))
+        # The simulators' own states are not in the snapshot: both environments restart from fresh seeds, so
+        # that a resumed run does not replay its first episodes, training's from the episode count and
+        # evaluation's from the frame it resumes at.
+        self.parts.train_env = self._reseeded(self.train_env, self.cfg.seed, self.counters.global_episode)
+        self.parts.eval_env = self._reseeded(self.eval_env, self.cfg.seed + EVAL_SEED_OFFSET, self.global_frame)
         resolved = cast(dict, OmegaConf.to_container(self.cfg, resolve=True))   # a DictConfig's container: a dict
         changes = [c for c in snap.config_changes(payload["config"], resolved) if not c.startswith("resume:")]
         print(f"resumed {self.run_dir} at frame {self.global_frame:,} (episode {self.counters.global_episode})"
               + (f" with changed options: {'; '.join(changes)}" if changes else ""))
         return self.global_frame
+
+    def _reseeded(self, env: Env, seed: int, count: int) -> Env:
+        env.close()
+        return self.parts.make_env(int(np.random.SeedSequence([seed, count]).generate_state(1)[0]))
 
     # ------------------------------------------------------------------ training
     def _start_episode(self) -> _Episode:
