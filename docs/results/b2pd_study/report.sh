@@ -106,8 +106,8 @@ stage2_100k() {
 }
 
 stage3() {
-  # DrQ-v2 has no temperature: its exploration std follows a schedule.
-  toy_tables_30k "${toy_diagnostics#alpha,},zeta_mean,distill_loss"
+  # DrQ-v2 has no temperature (its exploration std follows a schedule): alpha leaves the list wherever it is.
+  toy_tables_30k "$(tr , '\n' <<<"$toy_diagnostics" | grep -vx alpha | paste -sd , -),zeta_mean,distill_loss"
   analysis curves "$S" --labels folder --out "$here/figures/pixels" > /dev/null
   analysis b2pd-diagnostics "$S" --labels folder --out "$here/figures/pixels" > /dev/null
   analysis toy-heatmap "$S" --labels folder --checkpoints 30000 --out "$here/figures/pixels" > /dev/null
