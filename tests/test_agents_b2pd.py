@@ -417,7 +417,8 @@ def test_every_backbone_has_its_b2pd_agent():
 @pytest.mark.parametrize("obs", ["state", "pixels"])
 def test_without_its_terms_b2pd_updates_the_critic_and_actor_exactly_as_its_backbone(agent, obs):
     backbone = agent.removeprefix("b2pd_")
-    ablated = build(agent, obs, "agent.b2pd.xi=0", "agent.b2pd.eta=0", "agent.b2pd.target_noise=none")
+    # xi stays at its default: with eta = 0 the prior, Q-guided or not, reaches neither the actor nor the critic.
+    ablated = build(agent, obs, "agent.b2pd.eta=0", "agent.b2pd.target_noise=none")
     # b2pd_td3 changes TD3's delay (d = 1); the backbone is compared at the same delay.
     plain = build(backbone, obs, f"agent.actor_update_every={ablated.actor_update_every}",
                   f"agent.target_update_every={ablated.target_update_every}")
