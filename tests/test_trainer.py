@@ -93,14 +93,15 @@ def test_a_resumed_run_evaluates_on_new_episodes_not_its_first_ones(tmp_path):
     # No update within the budget: the policy stays the initial one, so each evaluation's return is set by the
     # episodes' start states alone, and a resumed evaluation environment seeded as at the start would replay them.
     fixed_policy = ("task=toy", "agent=sac", "num_seed_frames=1000", "eval_every_frames=60", "num_eval_episodes=2")
-    state_workspace(tmp_path / "killed", *fixed_policy, "num_train_frames=120").train()
-    state_workspace(tmp_path / "killed", *fixed_policy, "num_train_frames=240", "resume=auto").train()
-    returns = [float(r["episode_reward"]) for r in read_csv(tmp_path / "killed" / "eval.csv")]
+    state_workspace(tmp_path / "resumed", *fixed_policy, "num_train_frames=120").train()
+    state_workspace(tmp_path / "resumed", *fixed_policy, "num_train_frames=240", "resume=auto").train()
+    returns = [float(r["episode_reward"]) for r in read_csv(tmp_path / "resumed" / "eval.csv")]
     assert len(returns) == 5 and len(set(returns)) == 5
     # Reseeded from the frame it resumes at, a resume is reproducible.
     state_workspace(tmp_path / "again", *fixed_policy, "num_train_frames=120").train()
     state_workspace(tmp_path / "again", *fixed_policy, "num_train_frames=240", "resume=auto").train()
     assert [float(r["episode_reward"]) for r in read_csv(tmp_path / "again" / "eval.csv")] == returns
+
 
 def test_resume_without_a_snapshot_says_what_to_do(tmp_path):
     result = run_train(tmp_path, *TINY, f"resume={tmp_path}", check=False)
