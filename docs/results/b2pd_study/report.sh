@@ -108,6 +108,12 @@ stage2_100k() {
 stage3() {
   # DrQ-v2 has no temperature (its exploration std follows a schedule): alpha leaves the list wherever it is.
   toy_tables_30k "$(tr , '\n' <<<"$toy_diagnostics" | grep -vx alpha | paste -sd , -),zeta_mean,distill_loss"
+  # Where the default falls behind DrQ-v2 (15k to 20k frames), and whether an ablation does.
+  local frames
+  for frames in 15000 20000; do
+    echo "### Return at ${frames%000}k frames"
+    analysis table "$S" --labels folder --transpose --last 1 --until "$frames" --no-aggregates
+  done
   analysis curves "$S" --labels folder --out "$here/figures/pixels" > /dev/null
   analysis b2pd-diagnostics "$S" --labels folder --out "$here/figures/pixels" > /dev/null
   analysis toy-heatmap "$S" --labels folder --checkpoints 30000 --out "$here/figures/pixels" > /dev/null
