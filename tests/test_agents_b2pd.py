@@ -198,6 +198,7 @@ def test_zeta_is_rectified_and_normalised_by_its_batch_mean():
     assert torch.all(distillation_weight(policy_q, anchor_q + 5, 1.0, 1e-6) == 0)
     positive = distillation_weight(anchor_q, policy_q, eta=0.5, c=1e-6, norm="positive")
     assert torch.allclose(positive, 0.5 * advantage / (1.5 + 1e-6)), "the mean over the two positive states"
+    assert torch.allclose(positive, zeta * 2 / 4), "the paper's zeta with eta scaled by the winning fraction, 2/4"
     assert torch.all(distillation_weight(policy_q, anchor_q + 5, 1.0, 1e-6, norm="positive") == 0)
 
 
