@@ -169,6 +169,31 @@ def test_until_scores_a_longer_run_at_an_earlier_checkpoint(tmp_path, capsys):
     assert f"1 run(s) end before that frame and are scored at their last evaluation: {behind}" in unevaluated.notes()
 
 
+def test_paired_with_differences_each_seed_against_the_references_same_seed(tmp_path, capsys):
+    # drqv2 seeds 1-3 score 10, 20, 30; b2pd_drqv2 15, 22, 41 (differences 5, 2, 11); rad seeds 1 and 4, and
+    # rad's seed 4 has no drqv2 run to pair with, so it is left out.
+    for seed, reference, b2pd in ((1, 10.0, 15.0), (2, 20.0, 22.0), (3, 30.0, 41.0)):
+        make_run(tmp_path, "toy", "drqv2", seed, [0.0, reference], suite="toy")
+        make_run(tmp_path, "toy", "b2pd_drqv2", seed, [0.0, b2pd], suite="toy")
+    make_run(tmp_path, "toy", "rad", 1, [0.0, 4.0], suite="toy")
+    make_run(tmp_path, "toy", "rad", 4, [0.0, 900.0], suite="toy")
+    differences = table.paired_differences(find_runs([tmp_path]), "drqv2", last=1)
+    estimate, above = differences["toy", "b2pd_drqv2"]
+    assert (estimate.mean, estimate.n, above) == (6.0, 3, 3)
+    assert estimate.half_width == pytest.approx(T_975_DF2 * math.sqrt(21.0) / math.sqrt(3.0))
+    assert differences["toy", "rad"][0].mean == -6.0 and differences["toy", "rad"][0].n == 1, "seed 4 is unpaired"
+    assert ("toy", "drqv2") not in differences
+    lines = table.paired_table(find_runs([tmp_path]), "drqv2", last=1, transpose=True).splitlines()
+    assert "minus drqv2's on the same seed" in lines[0]
+    assert lines[4] == f"| b2pd_drqv2 | +6.0 ± {T_975_DF2 * math.sqrt(7.0):.1f} (n=3), 3/3 above |"
+    assert lines[5] == "| rad | -6.0 (n=1), 0/1 above |" and len(lines) == 6
+    assert main(["table", str(tmp_path), "--last", "1", "--paired-with", "b2pd_drqv2"]) == 0
+    assert "| task | drqv2 | rad |" in capsys.readouterr().out
+    assert main(["table", str(tmp_path), "--paired-with", "sac"]) == 2
+    assert "names no configuration of these runs; their labels are: b2pd_drqv2, drqv2, rad" in \
+        capsys.readouterr().err
+
+
 def test_duplicate_runs_keep_the_one_with_most_evaluations(tmp_path):
     make_run(tmp_path / "a", "toy", "sac", 1, [1.0, 2.0], suite="toy")
     make_run(tmp_path / "b", "toy", "sac", 1, [5.0], suite="toy")

@@ -23,6 +23,11 @@ def _table(args: argparse.Namespace) -> None:
 
     runset = find_runs(args.paths, labels=args.labels, until=args.until)
     columns = args.column.split(",")
+    if args.paired_with is not None:
+        print(table.paired_table(runset, args.paired_with, args.last, args.decimals, args.latex, args.column,
+                                 args.transpose), end="")
+        print("\n\n".join(["", *runset.notes()]))
+        return
     if len(columns) > 1:
         print(table.columns_table(runset, columns, args.last, args.decimals, args.latex), end="")
         print("\n\n".join(["", *runset.notes()]))
@@ -111,6 +116,9 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("--until", type=int, default=None, metavar="FRAME",
                        help="score each run as it stood at FRAME: its evaluations after it are not read")
     table.add_argument("--decimals", type=int, default=1)
+    table.add_argument("--paired-with", default=None, metavar="LABEL",
+                       help="each configuration's score minus LABEL's on the same seed (mean ± 95%% CI, seeds "
+                            "above), instead of the scores")
     table.add_argument("--no-aggregates", action="store_true", help="only the per-task table")
     table.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the aggregates (2000)")
     table.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
@@ -167,9 +175,10 @@ def parser() -> argparse.ArgumentParser:
 
 def _user_errors() -> tuple[type[Exception], ...]:
     from pixel_b2pd.analysis.curves import ReferenceError
+    from pixel_b2pd.analysis.table import UnknownLabelError
     from pixel_b2pd.analysis.toy_heatmap import NoTrajectoriesError
 
-    return (NoRunsError, ReferenceError, NoTrajectoriesError)
+    return (NoRunsError, ReferenceError, NoTrajectoriesError, UnknownLabelError)
 
 
 def main(argv: list[str] | None = None) -> int:

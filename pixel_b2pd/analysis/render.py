@@ -17,11 +17,15 @@ def latex_escape(text: str) -> str:
     return "".join(_LATEX_SPECIAL.get(char, char) for char in text)
 
 
-def format_estimate(estimate: Estimate | None, decimals: int, latex: bool, unit: str = "") -> str:
-    """``812.3 ± 45.1 (n=10)``; one value: ``812.3 (n=1)``; no value: ``missing`` (LaTeX: ``--``)."""
+def format_estimate(estimate: Estimate | None, decimals: int, latex: bool, unit: str = "",
+                    signed: bool = False) -> str:
+    """``812.3 ± 45.1 (n=10)``; one value: ``812.3 (n=1)``; no value: ``missing`` (LaTeX: ``--``).
+
+    ``signed`` writes the mean's sign, + included (a difference).
+    """
     if estimate is None or estimate.n == 0 or math.isnan(estimate.mean):
         return "--" if latex else MISSING
-    text = f"{estimate.mean:.{decimals}f}{unit}"
+    text = f"{estimate.mean:{'+' if signed else ''}.{decimals}f}{unit}"
     if estimate.half_width is not None:
         text += (r"$\pm$" if latex else " ± ") + f"{estimate.half_width:.{decimals}f}{unit}"
     return text + (rf" {{\scriptsize ({estimate.n})}}" if latex else f" (n={estimate.n})")

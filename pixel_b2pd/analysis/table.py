@@ -4,7 +4,8 @@
 a column per agent; each cell is the mean across seeds of the runs' scores
 (a run's score = the mean return of its last 10 evaluations, the paper's protocol)
 ± the 95% Student-t interval (stats.py), with the seed count; the best mean
-of each row in bold. Below it: IQM, mean and optimality gap of normalised
+of each row in bold. With ``--paired-with LABEL``, each cell is instead the
+mean difference to LABEL's run of the same seed. Below it: IQM, mean and optimality gap of normalised
 scores with stratified-bootstrap 95% intervals, and the probability that
 each ``b2pd_X`` improves on ``X``.
 """
@@ -92,6 +93,55 @@ def columns_table(runset: RunSet, columns: list[str], last: int = LAST_EVALUATIO
     caption = (f"Each cell: the column's mean over each run's last {last} evaluations, then mean ± 95% CI "
                "across seeds (Student t), (n) = seeds" + (f"; task {rows[0]}." if len(rows) == 1 else "."))
     return render(header, body, latex, set(), caption)
+
+
+class UnknownLabelError(ValueError):
+    """A label asked for is not among the runs' labels."""
+
+
+def paired_differences(runset: RunSet, reference: str, last: int = LAST_EVALUATIONS,
+                       column: str = "episode_reward") -> dict[tuple[str, str], tuple[Estimate, int]]:
+    """(row, label) -> (mean and CI of its score minus ``reference``'s, seed by seed; how many are positive).
+
+    Only the seeds both ran count. Runs of one seed share their first steps (the same seed draws the same
+    exploration), so a paired difference removes the seed's luck that an
+    unpaired comparison of two means carries in both intervals.
+    """
+    if reference not in runset.labels:
+        raise UnknownLabelError(f"--paired-with {reference!r} names no configuration of these runs; their labels "
+                                f"are: {', '.join(runset.labels)}.")
+    differences = {}
+    for row in runset.rows:
+        base = {run.seed: run.score(last, column) for run in runset.cell(row, reference)}
+        for label in runset.labels:
+            paired = [run.score(last, column) - base[run.seed] for run in runset.cell(row, label)
+                      if label != reference and run.seed in base]
+            if paired:
+                differences[row, label] = mean_ci(paired), sum(difference > 0 for difference in paired)
+    return differences
+
+
+def paired_table(runset: RunSet, reference: str, last: int = LAST_EVALUATIONS, decimals: int = 1,
+                 latex: bool = False, column: str = "episode_reward", transpose: bool = False) -> str:
+    """Each label's score minus ``reference``'s, seed by seed: a row per task, a column per label (or transposed)."""
+    differences = paired_differences(runset, reference, last, column)
+    rows, labels = runset.rows, [label for label in runset.labels if label != reference]
+
+    def cell(row: str, label: str) -> str:
+        if (row, label) not in differences:
+            return format_estimate(None, decimals, latex)
+        estimate, above = differences[row, label]
+        return f"{format_estimate(estimate, decimals, latex, signed=True)}, {above}/{estimate.n} above"
+
+    what = "return" if column == "episode_reward" else column
+    caption = (f"Each cell: a configuration's score (mean {what} of a run's last {last} evaluations) minus "
+               f"{reference}'s on the same seed; mean ± 95% CI of those differences (Student t, n-1 degrees of "
+               "freedom), (n) = the seeds both ran, then how many of them are above.")
+    if transpose:
+        return render(["configuration", *rows], [[label] + [cell(row, label) for row in rows] for label in labels],
+                      latex, caption=caption)
+    return render(["task", *labels], [[row] + [cell(row, label) for label in labels] for row in rows], latex,
+                  caption=caption)
 
 
 @dataclass
