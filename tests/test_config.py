@@ -19,6 +19,16 @@ def test_paper_task_carries_drqv2_per_task_settings():
     assert medium.num_train_frames == 3_100_000
 
 
+@pytest.mark.parametrize("agent, distill, zeta_norm", [
+    ("b2pd_sac", "rkl", "batch"), ("b2pd_rad", "rkl", "batch"), ("b2pd_td3", "mse", "batch"),
+    ("b2pd_drqv2", "mse", "positive"),
+])
+def test_each_b2pd_agent_defaults_to_the_reading_the_study_chose(agent, distill, zeta_norm):
+    # docs/results/b2pd_study.md: rkl from stage 1, zeta over the winning states for DrQ-v2 from stage 3.
+    cfg = compose_config("task=toy", f"agent={agent}")
+    assert (cfg.agent.b2pd.distill, cfg.agent.b2pd.zeta_norm) == (distill, zeta_norm)
+
+
 def test_command_line_overrides_win_over_tuned_defaults():
     cfg = compose_config("task=walker_walk", "batch_size=64", "nstep=5")
     assert (cfg.batch_size, cfg.nstep) == (64, 5)
