@@ -4,10 +4,10 @@
 a column per agent; each cell is the mean across seeds of the runs' scores
 (a run's score = the mean return of its last 10 evaluations, the paper's protocol)
 ± the 95% Student-t interval (stats.py), with the seed count; the best mean
-of each row in bold. With ``--paired-with LABEL``, each cell is instead the
-mean difference to LABEL's run of the same seed. Below it: IQM, mean and optimality gap of normalised
-scores with stratified-bootstrap 95% intervals, and the probability that
-each ``b2pd_X`` improves on ``X``.
+of each row in bold (with ``--paired-with LABEL``, each cell is instead the
+mean difference to LABEL's run of the same seed). Below it: IQM, mean and
+optimality gap of normalised scores with stratified-bootstrap 95% intervals,
+and the probability that each ``b2pd_X`` improves on ``X``.
 """
 
 from __future__ import annotations
@@ -103,9 +103,10 @@ def paired_differences(runset: RunSet, reference: str, last: int = LAST_EVALUATI
                        column: str = "episode_reward") -> dict[tuple[str, str], tuple[Estimate, int]]:
     """(row, label) -> (mean and CI of its score minus ``reference``'s, seed by seed; how many are positive).
 
-    Only the seeds both ran count. Runs of one seed share their first steps (the same seed draws the same
-    exploration), so a paired difference removes the seed's luck that an
-    unpaired comparison of two means carries in both intervals.
+    Only the seeds both ran count. Runs of one seed share their first steps
+    (the same seed draws the same exploration), so a paired difference removes
+    the seed's luck that an unpaired comparison of two means carries in both
+    intervals.
     """
     if reference not in runset.labels:
         raise UnknownLabelError(f"--paired-with {reference!r} names no configuration of these runs; their labels "
