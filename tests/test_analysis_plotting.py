@@ -1,8 +1,9 @@
-"""The figures' common helpers: file names, and saving that is reproducible byte for byte."""
+"""The figures' common helpers: file names, the legend, and saving that is reproducible byte for byte."""
 
 import matplotlib.pyplot as plt
+import pytest
 
-from pixel_b2pd.analysis.plotting import file_stem, save
+from pixel_b2pd.analysis.plotting import file_stem, legend_below, save
 
 
 def _figure():
@@ -24,3 +25,16 @@ def test_a_figure_saved_twice_is_the_same_file_in_both_formats(tmp_path, monkeyp
 
 def test_file_stem_keeps_only_portable_characters():
     assert file_stem("walker_walk (pixels)") == "walker_walk_pixels"
+
+
+@pytest.mark.parametrize("label, columns", [("sac", 3), ("b2pd_drqv2_zeta_positive (n=3)", 2),
+                                            ("b2pd_rkl_prior_zeta_positive [agent.b2pd.eta=0.25] (n=3)", 1)])
+def test_the_legend_puts_as_many_entries_a_line_as_fit_the_figure(label, columns):
+    fig, ax = plt.subplots(layout="constrained")
+    for i in range(6):
+        ax.plot([0, 1], [i, i], label=f"{label}{i}")
+    legend_below(fig)
+    (legend,) = fig.legends
+    assert legend._ncols == columns
+    assert legend.get_window_extent(fig.canvas.get_renderer()).width <= fig.bbox.width, "cut at the edges"
+    plt.close(fig)

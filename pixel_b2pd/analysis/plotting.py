@@ -116,14 +116,17 @@ def plot_bands(ax, bands: Sequence[tuple[pd.DataFrame, tuple]]) -> None:
 
 
 def legend_below(fig, handles=None) -> None:
-    """One legend under the panels: several entries a line when the labels are short, one when long."""
+    """One legend under the panels, with as many entries a line (up to 3) as fit the figure's width."""
     if handles is None:
         handles = [h for ax in fig.axes for h in ax.get_legend_handles_labels()[0]]
     if not handles:
         return
-    longest = max(len(h.get_label()) for h in handles)
-    fig.legend(handles=handles, loc="outside lower center", ncols=1 if longest > 40 else min(len(handles), 3),
-               fontsize="small")
+    renderer = fig.canvas.get_renderer()
+    for ncols in range(min(len(handles), 3), 0, -1):
+        legend = fig.legend(handles=handles, loc="outside lower center", ncols=ncols, fontsize="small")
+        if ncols == 1 or legend.get_window_extent(renderer).width <= fig.bbox.width:
+            return
+        legend.remove()
 
 
 def colours(labels: list[str]) -> dict[str, tuple]:
