@@ -61,12 +61,6 @@ stage1_100k() {
     echo "### Return at ${frames%000}k frames"
     analysis table "$S" --labels folder --transpose --last 1 --until "$frames" --no-aggregates
   done
-  # The same seed gives every configuration the same first 10k frames: differences seed by seed.
-  local reference
-  for reference in drqv2 b2pd_drqv2; do
-    echo "### Return at 30k frames minus ${reference}'s on the same seed"
-    analysis table "$S" --labels folder --transpose --last 1 --paired-with "$reference"
-  done
   echo "### Mean return over the 21 evaluations from 0 to 100k frames (how early it learns)"
   analysis table "$S" --labels folder --transpose --last 21 --no-aggregates
   echo "### Where the 100 recorded episodes end at each checkpoint"
