@@ -24,17 +24,18 @@ def _table(args: argparse.Namespace) -> None:
     runset = find_runs(args.paths, labels=args.labels, until=args.until)
     columns = args.column.split(",")
     if args.paired_with is not None:
-        print(table.paired_table(runset, args.paired_with, args.last, args.decimals, args.latex, args.column,
-                                 args.transpose), end="")
-        print("\n\n".join(["", *runset.notes()]))
+        text = table.paired_table(runset, args.paired_with, args.last, args.decimals, args.latex, args.column,
+                                  args.transpose)
+    elif len(columns) > 1:
+        text = table.columns_table(runset, columns, args.last, args.decimals, args.latex)
+    else:
+        print(table.report(runset, last=args.last, decimals=args.decimals, latex=args.latex,
+                           aggregates=not args.no_aggregates, reps=args.reps, seed=args.seed,
+                           score_ranges=dict(args.score_range), column=args.column, transpose=args.transpose),
+              end="")
         return
-    if len(columns) > 1:
-        print(table.columns_table(runset, columns, args.last, args.decimals, args.latex), end="")
-        print("\n\n".join(["", *runset.notes()]))
-        return
-    print(table.report(runset, last=args.last, decimals=args.decimals, latex=args.latex,
-                       aggregates=not args.no_aggregates, reps=args.reps, seed=args.seed,
-                       score_ranges=dict(args.score_range), column=args.column, transpose=args.transpose), end="")
+    print(text, end="")   # without aggregates: the table and the notes on its runs
+    print("\n\n".join(["", *runset.notes()]))
 
 
 def _out_dir(args: argparse.Namespace) -> Path:

@@ -12,6 +12,7 @@ and the probability that each ``b2pd_X`` improves on ``X``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,17 +69,23 @@ def score_table(runset: RunSet, last: int = LAST_EVALUATIONS, decimals: int = 1,
     caption = (f"Score = mean {what} of each run's last {last} evaluations; mean ± 95% CI across seeds "
                "(Student t, n-1 degrees of freedom), (n) = seeds" +
                ("; best mean per {} in bold." if column == "episode_reward" else "."))
-    if transpose:
-        body = [[label] + [format_estimate(estimates.get((row, label)), decimals, latex) for row in rows]
-                for label in labels]
-        # Each task's best, as in the untransposed table: its (task, label column) pairs swapped.
-        bold = {(j - 1, i + 1) for i, j in best_per_row(estimates, rows, labels)}
-        return render(["configuration", *rows], body, latex, bold if column == "episode_reward" else set(),
-                      caption.format("task"))
-    body = [[row] + [format_estimate(estimates.get((row, label)), decimals, latex) for label in labels]
-            for row in rows]
+
+    def cell(row: str, label: str) -> str:
+        return format_estimate(estimates.get((row, label)), decimals, latex)
+
+    header, body = _grid(rows, labels, cell, transpose)
     bold = best_per_row(estimates, rows, labels) if column == "episode_reward" else set()
-    return render(["task", *labels], body, latex, bold, caption.format("row"))
+    if transpose:   # each task's best, as in the untransposed table: its (task, label column) pairs swapped
+        bold = {(j - 1, i + 1) for i, j in bold}
+    return render(header, body, latex, bold, caption.format("task" if transpose else "row"))
+
+
+def _grid(rows: list[str], labels: list[str], cell: Callable[[str, str], str],
+          transpose: bool) -> tuple[list[str], list[list[str]]]:
+    """Header and body of a table of ``cell(row, label)``: a row per task, or with ``transpose`` per label."""
+    if transpose:
+        return ["configuration", *rows], [[label] + [cell(row, label) for row in rows] for label in labels]
+    return ["task", *labels], [[row] + [cell(row, label) for label in labels] for row in rows]
 
 
 def columns_table(runset: RunSet, columns: list[str], last: int = LAST_EVALUATIONS, decimals: int = 3,
@@ -112,11 +119,11 @@ def paired_differences(runset: RunSet, reference: str, last: int = LAST_EVALUATI
         raise UnknownLabelError(f"--paired-with {reference!r} names no configuration of these runs; their labels "
                                 f"are: {', '.join(runset.labels)}.")
     differences = {}
+    others = [label for label in runset.labels if label != reference]
     for row in runset.rows:
         base = {run.seed: run.score(last, column) for run in runset.cell(row, reference)}
-        for label in runset.labels:
-            paired = [run.score(last, column) - base[run.seed] for run in runset.cell(row, label)
-                      if label != reference and run.seed in base]
+        for label in others:
+            paired = [run.score(last, column) - base[run.seed] for run in runset.cell(row, label) if run.seed in base]
             if paired:
                 differences[row, label] = mean_ci(paired), sum(difference > 0 for difference in paired)
     return differences
@@ -138,11 +145,7 @@ def paired_table(runset: RunSet, reference: str, last: int = LAST_EVALUATIONS, d
     caption = (f"Each cell: a configuration's score (mean {what} of a run's last {last} evaluations) minus "
                f"{reference}'s on the same seed; mean ± 95% CI of those differences (Student t, n-1 degrees of "
                "freedom), (n) = the seeds both ran, then how many of them are above.")
-    if transpose:
-        return render(["configuration", *rows], [[label] + [cell(row, label) for row in rows] for label in labels],
-                      latex, caption=caption)
-    return render(["task", *labels], [[row] + [cell(row, label) for label in labels] for row in rows], latex,
-                  caption=caption)
+    return render(*_grid(rows, labels, cell, transpose), latex, caption=caption)
 
 
 @dataclass
