@@ -55,7 +55,8 @@ def test_markdown_table_layout_bold_seed_counts_and_missing(sweep):
     lines = [line for line in text.splitlines() if line.startswith("|")]
     assert lines[0] == "| task | b2pd_drqv2 | drqv2 |"
     rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]] for line in lines[2:]}
-    assert rows["walker_walk"] == ["**50.0 (n=1)**", f"20.0 ± {T_975_DF2 * 10 / math.sqrt(3):.1f} (n=3)"]
+    # b2pd_drqv2's one seed (50) beats drqv2's mean (20) but is not bold: only the row's most-seeded cells contend
+    assert rows["walker_walk"] == ["50.0 (n=1)", f"**20.0 ± {T_975_DF2 * 10 / math.sqrt(3):.1f} (n=3)**"]
     assert rows["cheetah_run"][0] == "missing"
     assert rows["cheetah_run"][1].startswith("**102.0 ± ") and rows["cheetah_run"][1].endswith("(n=2)**")
 
@@ -63,7 +64,7 @@ def test_markdown_table_layout_bold_seed_counts_and_missing(sweep):
 def test_latex_table(sweep):
     text = table.score_table(find_runs([sweep]), latex=True)
     assert r"\begin{tabular}{lcc}" in text and r"\toprule" in text
-    assert r"walker\_walk & \textbf{50.0 {\scriptsize (1)}} & 20.0$\pm$24.8 {\scriptsize (3)} \\" in text
+    assert r"walker\_walk & 50.0 {\scriptsize (1)} & \textbf{20.0$\pm$24.8 {\scriptsize (3)}} \\" in text
     assert r"cheetah\_run & -- &" in text
 
 
@@ -107,14 +108,15 @@ def test_labels_by_folder_name_a_studys_configurations(tmp_path, capsys):
     assert runs.labels == ["b2pd_sac_state,agent.xi=0,agent.eta=0", "sac_state"]
     assert [r.seed for r in runs.cell("toy", "b2pd_sac_state,agent.xi=0,agent.eta=0")] == [1, 2]
     assert main(["table", str(tmp_path), "--labels", "folder", "--no-aggregates"]) == 0
-    assert "| toy | 2.0" in capsys.readouterr().out
+    assert "| toy | **2.0 ± 12.7 (n=2)** | 3.0 (n=1) |" in capsys.readouterr().out, "sac's one seed does not contend"
 
 
 def test_transposed_table_of_a_logged_column(tmp_path, capsys):
     for seed, std in ((1, [0.5, 0.3]), (2, [0.5, 0.5])):
         make_run(tmp_path, "toy", "sac", seed, [1.0, 2.0], suite="toy", eval_columns={"actor_std": std})
         make_run(tmp_path, "cartpole_swingup", "sac", seed, [5.0, 9.0], eval_columns={"actor_std": [0.2, 0.2]})
-    make_run(tmp_path, "toy", "b2pd_sac", 1, [7.0, 8.0], suite="toy")
+    for seed in (1, 2):
+        make_run(tmp_path, "toy", "b2pd_sac", seed, [7.0, 8.0], suite="toy")
     runs = find_runs([tmp_path])
     assert runs.cell("toy", "sac")[0].score(1, "actor_std") == 0.3
     assert math.isnan(runs.cell("toy", "b2pd_sac")[0].score(1, "actor_std")), "a column the run did not log"
@@ -125,7 +127,7 @@ def test_transposed_table_of_a_logged_column(tmp_path, capsys):
     assert lines[5].startswith("| sac | 0.20 ± 0.00 (n=2) | 0.40 ± ") and "**" not in "".join(lines[2:]), "no best"
     assert "mean actor_std of each run's last 1" in lines[0]
     returns = table.score_table(runs, last=1, transpose=True).splitlines()
-    assert returns[4] == "| b2pd_sac | missing | **8.0 (n=1)** |" and returns[5].startswith("| sac | **9.0")
+    assert returns[4] == "| b2pd_sac | missing | **8.0 ± 0.0 (n=2)** |" and returns[5].startswith("| sac | **9.0")
     assert main(["table", str(tmp_path), "--column", "actor_std", "--transpose", "--last", "1"]) == 0
     assert "Aggregates" not in capsys.readouterr().out, "aggregates are of returns only"
 
