@@ -95,6 +95,13 @@ stage2_100k() {
   analysis table "${runs[@]}" --labels folder --transpose --last 1 --no-aggregates
   echo "### Mean return over the 11 evaluations from 0 to 100k steps (how early it learns)"
   analysis table "${runs[@]}" --labels folder --transpose --last 11 --no-aggregates
+  # Runs of one seed share their first steps whatever the agent: each b2pd agent against its backbone, seed by seed.
+  local backbone
+  for backbone in sac td3; do
+    echo "### Return at 100k steps minus ${backbone}'s on the same seed"
+    mapfile -t pair_runs < <(printf '%s\n' "${runs[@]}" | grep -E "/(b2pd_)?$backbone\$")
+    analysis table "${pair_runs[@]}" --labels folder --transpose --last 1 --paired-with "$backbone"
+  done
   for task in halfcheetah hopper; do
     mapfile -t task_runs < <(printf '%s\n' "${runs[@]}" | grep "/$task/"; [ -d "$S/$task" ] && echo "$S/$task")
     echo "### $task: diagnostics, averaged over the updates between 95k and 100k steps"
