@@ -55,10 +55,23 @@ def test_markdown_table_layout_bold_seed_counts_and_missing(sweep):
     lines = [line for line in text.splitlines() if line.startswith("|")]
     assert lines[0] == "| task | b2pd_drqv2 | drqv2 |"
     rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]] for line in lines[2:]}
-    # b2pd_drqv2's one seed (50) beats drqv2's mean (20) but is not bold: only the row's most-seeded cells contend
+    # b2pd_drqv2's one seed (50) beats drqv2's mean (20) but is not bold: it contends only against one-seed cells
     assert rows["walker_walk"] == ["50.0 (n=1)", f"**20.0 ± {T_975_DF2 * 10 / math.sqrt(3):.1f} (n=3)**"]
     assert rows["cheetah_run"][0] == "missing"
     assert rows["cheetah_run"][1].startswith("**102.0 ± ") and rows["cheetah_run"][1].endswith("(n=2)**")
+
+
+def test_more_seeds_do_not_outrank_a_higher_mean_and_one_seed_cells_contend_among_themselves(tmp_path):
+    for seed in (1, 2, 3, 4):
+        make_run(tmp_path, "walker_walk", "drqv2", seed, [10.0])
+    for seed in (1, 2, 3):
+        make_run(tmp_path, "walker_walk", "b2pd_drqv2", seed, [20.0])
+    make_run(tmp_path, "cheetah_run", "drqv2", 1, [5.0])
+    make_run(tmp_path, "cheetah_run", "b2pd_drqv2", 1, [6.0])
+    runs = find_runs([tmp_path])
+    bold = table.best_per_row(table.cell_estimates(runs, last=1), runs.rows, runs.labels)
+    # columns: 1 = b2pd_drqv2, 2 = drqv2; 3 seeds at 20 beat 4 seeds at 10; an all-one-seed row has a best too
+    assert bold == {(runs.rows.index("walker_walk"), 1), (runs.rows.index("cheetah_run"), 1)}
 
 
 def test_latex_table(sweep):

@@ -4,7 +4,7 @@
 a column per agent; each cell is the mean across seeds of the runs' scores
 (a run's score = the mean return of its last 10 evaluations, the paper's protocol)
 ± the 95% Student-t interval (stats.py), with the seed count; the best mean
-of each row, among its cells with the most seeds, in bold (with ``--paired-with LABEL``, each cell is instead the
+of each row in bold, a one-seed cell contending only if every cell has one seed (with ``--paired-with LABEL``, each cell is instead the
 mean difference to LABEL's run of the same seed). Below it: IQM, mean and
 optimality gap of normalised scores with stratified-bootstrap 95% intervals,
 and the probability that each ``b2pd_X`` improves on ``X``.
@@ -46,17 +46,17 @@ def cell_estimates(runset: RunSet, last: int = LAST_EVALUATIONS,
 
 def best_per_row(estimates: dict[tuple[str, str], Estimate], rows: list[str],
                  labels: list[str]) -> set[tuple[int, int]]:
-    """(row index, column index) of each row's highest mean among its cells with the most seeds.
+    """(row index, column index) of each row's highest mean, columns counted from 1 (0 is the task).
 
-    Columns are counted from 1 (0 is the task). A cell of fewer seeds is not
-    a contender: one lucky seed would otherwise outrank a three-seed mean.
+    A one-seed cell does not contend when the row has a cell of more seeds:
+    one lucky seed, without an interval, would otherwise outrank a mean of three.
     """
     bold = set()
     for i, row in enumerate(rows):
         cells = {j: estimates[row, label] for j, label in enumerate(labels, start=1) if (row, label) in estimates}
         if cells:
-            most_seeds = max(estimate.n for estimate in cells.values())
-            means = {j: estimate.mean for j, estimate in cells.items() if estimate.n == most_seeds}
+            fewest_contending = min(2, max(estimate.n for estimate in cells.values()))
+            means = {j: estimate.mean for j, estimate in cells.items() if estimate.n >= fewest_contending}
             best = max(means.values())
             bold |= {(i, j) for j, mean in means.items() if mean == best}
     return bold
@@ -74,7 +74,8 @@ def score_table(runset: RunSet, last: int = LAST_EVALUATIONS, decimals: int = 1,
     what = "return" if column == "episode_reward" else f"{column}"
     caption = (f"Score = mean {what} of each run's last {last} evaluations; mean ± 95% CI across seeds "
                "(Student t, n-1 degrees of freedom), (n) = seeds" +
-               ("; best mean per {}, among its cells with the most seeds, in bold." if column == "episode_reward"
+               ("; best mean per {} in bold, a one-seed mean contending only against one-seed means."
+                if column == "episode_reward"
                 else "."))
 
     def cell(row: str, label: str) -> str:
