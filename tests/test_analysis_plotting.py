@@ -35,6 +35,9 @@ def test_the_legend_puts_as_many_entries_a_line_as_fit_the_figure(label, columns
         ax.plot([0, 1], [i, i], label=f"{label}{i}")
     legend_below(fig)
     (legend,) = fig.legends
-    assert legend._ncols == columns
-    assert legend.get_window_extent(fig.canvas.get_renderer()).width <= fig.bbox.width, "cut at the edges"
+    fig.canvas.draw()   # lays the entries out
+    renderer = fig.canvas.get_renderer()
+    # the columns the reader sees: the distinct left edges of the entries' labels
+    assert len({round(text.get_window_extent(renderer).x0) for text in legend.get_texts()}) == columns
+    assert legend.get_window_extent(renderer).width <= fig.bbox.width, "cut at the edges"
     plt.close(fig)
