@@ -4,8 +4,9 @@
 a column per agent; each cell is the mean across seeds of the runs' scores
 (a run's score = the mean return of its last 10 evaluations, the paper's protocol)
 ± the 95% Student-t interval (stats.py), with the seed count; the best mean
-of each row in bold, a one-seed cell contending only if every cell has one seed (with ``--paired-with LABEL``, each cell is instead the
-mean difference to LABEL's run of the same seed). Below it: IQM, mean and
+of each row in bold, a one-seed cell contending only if every cell has one
+seed (with ``--paired-with LABEL``, each cell is instead the mean difference
+to LABEL's run of the same seed). Below it: IQM, mean and
 optimality gap of normalised scores with stratified-bootstrap 95% intervals,
 and the probability that each ``b2pd_X`` improves on ``X``.
 """
@@ -75,8 +76,7 @@ def score_table(runset: RunSet, last: int = LAST_EVALUATIONS, decimals: int = 1,
     caption = (f"Score = mean {what} of each run's last {last} evaluations; mean ± 95% CI across seeds "
                "(Student t, n-1 degrees of freedom), (n) = seeds" +
                ("; best mean per {} in bold, a one-seed mean contending only against one-seed means."
-                if column == "episode_reward"
-                else "."))
+                if column == "episode_reward" else "."))
 
     def cell(row: str, label: str) -> str:
         return format_estimate(estimates.get((row, label)), decimals, latex)
