@@ -10,5 +10,5 @@ name: b2pd_drqv2
 b2pd:
   distill: mse
   # The advantage normalised over the states whose anchor wins, not the paper's batch mean: stage 3 of
-  # docs/results/b2pd_study.md (toy task from pixels), above the paper's zeta on 3 of 3 seeds.
+  # docs/results/b2pd_study.md (toy task from pixels), above the paper's zeta on 4 of 4 seeds.
   zeta_norm: positive
