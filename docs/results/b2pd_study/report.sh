@@ -95,13 +95,22 @@ stage2_100k() {
   analysis table "${runs[@]}" --labels folder --transpose --last 1 --no-aggregates
   echo "### Mean return over the 11 evaluations from 0 to 100k steps (how early it learns)"
   analysis table "${runs[@]}" --labels folder --transpose --last 11 --no-aggregates
-  # Runs of one seed share their first steps whatever the agent: each b2pd agent against its backbone, seed by seed.
+  # Runs of one seed share their first steps whatever the agent: each b2pd agent and each of its ablations
+  # (stage2_100k/<task>/<agent>_<ablation>, td3_delay1 with TD3's) against its backbone, seed by seed.
   local backbone
   for backbone in sac td3; do
     echo "### Return at 100k steps minus ${backbone}'s on the same seed"
-    mapfile -t pair_runs < <(printf '%s\n' "${runs[@]}" | grep -E "/(b2pd_)?$backbone\$")
+    mapfile -t pair_runs < <(printf '%s\n' "${runs[@]}" | grep -E "/(b2pd_)?$backbone\$"
+                             [ -d "$S" ] && find "$S" -mindepth 2 -maxdepth 2 -type d -name "*${backbone}_*" | sort)
     analysis table "${pair_runs[@]}" --labels folder --transpose --last 1 --paired-with "$backbone"
   done
+  # b2pd_td3 updates at d = 1: against td3_delay1 only B2PD differs.
+  if compgen -G "$S/*/td3_delay1" > /dev/null; then
+    echo "### Return at 100k steps minus td3_delay1's on the same seed"
+    mapfile -t pair_runs < <(printf '%s\n' "${runs[@]}" | grep -E "/b2pd_td3\$"
+                             find "$S" -mindepth 2 -maxdepth 2 -type d \( -name td3_delay1 -o -name 'b2pd_td3_*' \) | sort)
+    analysis table "${pair_runs[@]}" --labels folder --transpose --last 1 --paired-with td3_delay1
+  fi
   for task in halfcheetah hopper; do
     mapfile -t task_runs < <(printf '%s\n' "${runs[@]}" | grep "/$task/"; [ -d "$S/$task" ] && echo "$S/$task")
     echo "### $task: diagnostics, averaged over the updates between 95k and 100k steps"
