@@ -21,9 +21,12 @@ import subprocess
 import sys
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import torch
 from omegaconf import DictConfig, OmegaConf
+
+if TYPE_CHECKING:
+    import torch
 
 META_NAME = "meta.json"
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -77,6 +80,7 @@ def _cpu_name() -> str:
 
 def device_info(device: torch.device) -> dict:
     """The device a run trains on, named as a runtime table needs it: GPU model or CPU model."""
+    import torch  # here, not at the top: the analysis commands read meta.json and need no torch
     info = {"type": device.type, "cpu": _cpu_name(), "cpu_count": len(os.sched_getaffinity(0)),
             "torch_threads": torch.get_num_threads(), "cuda": torch.version.cuda}
     if device.type == "cuda":

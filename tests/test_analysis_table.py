@@ -1,6 +1,8 @@
 """The results table on hand-written runs, against numbers computed by hand here; rliable aggregates."""
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -94,6 +96,14 @@ def test_cli_prints_table_aggregates_and_notes(sweep, tmp_path, capsys):
     assert "Left out of the aggregates (not every agent has runs): cheetah_run" in out
     assert "P(b2pd_drqv2 > drqv2)" in out
     assert "walker_walk [0, 1000] (dmc range)" in out
+
+
+def test_the_table_command_loads_no_torch(sweep):
+    # A report runs one command per table; importing torch took ~2 s of each (pixel_b2pd.meta's, once).
+    script = ("import sys; from pixel_b2pd.analysis.__main__ import main; "
+              f"main(['table', {str(sweep)!r}, '--no-aggregates']); print('torch' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", script], check=True, capture_output=True, text=True).stdout
+    assert "| walker_walk |" in out and out.splitlines()[-1] == "False"
 
 
 def test_cli_without_runs_says_what_to_give(tmp_path, capsys):

@@ -93,3 +93,6 @@ def test_endings_table_fraction_of_each_seeds_episodes_at_goal_and_trap(tmp_path
     assert main(["toy-heatmap", str(tmp_path), "--checkpoints", "30000", "--endings",
                  "--out", str(tmp_path / "f")]) == 0
     assert "| b2pd_sac | 0.60" in capsys.readouterr().out
+    assert main(["toy-heatmap", str(tmp_path), "--checkpoints", "30000", "--endings-only",
+                 "--out", str(tmp_path / "none")]) == 0
+    assert "| b2pd_sac | 0.60" in capsys.readouterr().out and not (tmp_path / "none").exists()

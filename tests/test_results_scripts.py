@@ -2,6 +2,7 @@
 changing under them would otherwise show only when someone reruns a figure."""
 
 import importlib.util
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -74,3 +75,52 @@ def test_stacking_feasibility_measures_both_ways_to_stack(monkeypatch, capsys):
     line = capsys.readouterr().out.strip().splitlines()[-1]
     assert line.startswith("hidden 16: SAC update ")
     assert "vmap critic+actor steps: 1 seed" in line and "stacked MLP: 1 seed" in line
+
+
+update_page = load(RESULTS / "b2pd_study" / "update_page.py")
+
+PAGE = """# Study
+<!-- report.sh 2: begin -->
+#### Return
+| old | 1 |
+<!-- report.sh 2: end -->
+
+Prose about the tables stays.
+<!-- report.sh 3: begin -->
+#### Return
+| stage 3 | 7 |
+<!-- report.sh 3: end -->
+"""
+
+
+def test_update_page_replaces_only_the_stages_tables_and_names_what_changed():
+    report = "### Return\n| new | 2 |\n### Diagnostics\n| alpha | 0.1 |\n\n"
+    page, changed = update_page.splice(PAGE, "2", report)
+    assert page == PAGE.replace("#### Return\n| old | 1 |\n",
+                                "#### Return\n| new | 2 |\n#### Diagnostics\n| alpha | 0.1 |\n")
+    assert changed == ["Return", "Diagnostics"]
+    again, changed = update_page.splice(page, "2", report)
+    assert again == page and changed == []
+    _, changed = update_page.splice(page, "2", "### Diagnostics\n| alpha | 0.1 |\n")
+    assert changed == ["Return"]   # a table report.sh no longer prints is named too
+
+
+@pytest.mark.parametrize("page", [PAGE.replace("<!-- report.sh 2: end -->\n", ""),
+                                  PAGE + "<!-- report.sh 2: begin -->\n"])
+def test_update_page_refuses_a_page_without_one_region_for_the_stage(page):
+    with pytest.raises(ValueError, match="not one"):
+        update_page.splice(page, "2", "### Return\n")
+
+
+def test_update_page_refuses_a_report_that_does_not_start_at_a_title():
+    with pytest.raises(ValueError, match="before its first"):
+        update_page.splice(PAGE, "2", "| stray |\n### Return\n")
+
+
+@pytest.mark.slow   # every stage's tables from the committed runs (~10-25 s a stage)
+@pytest.mark.parametrize("stage", update_page.STAGES)
+def test_the_study_pages_tables_are_the_committed_runs(stage, monkeypatch, capsys):
+    monkeypatch.setenv("PATH", f"{Path(sys.executable).parent}:{os.environ['PATH']}")   # report.sh's python
+    figures = {path: path.stat().st_mtime_ns for path in (RESULTS / "b2pd_study" / "figures").rglob("*.png")}
+    assert update_page.main([stage, "--check"]) == 0, capsys.readouterr().err
+    assert {path: path.stat().st_mtime_ns for path in figures} == figures   # TABLES_ONLY: no figure remade

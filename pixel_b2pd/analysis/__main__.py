@@ -71,8 +71,9 @@ def _toy_heatmap(args: argparse.Namespace) -> None:
 
     labels = args.agents.split(",") if args.agents else None
     runset = find_runs(args.paths, labels=args.labels)
-    _report_paths(write_toy_heatmap(runset, _out_dir(args), args.checkpoints, labels, args.bandwidth))
-    if args.endings:
+    if not args.endings_only:
+        _report_paths(write_toy_heatmap(runset, _out_dir(args), args.checkpoints, labels, args.bandwidth))
+    if args.endings or args.endings_only:
         from pixel_b2pd.analysis.toy_heatmap import endings_table
 
         print(endings_table(runset, args.checkpoints), end="")
@@ -157,6 +158,8 @@ def parser() -> argparse.ArgumentParser:
     toy.add_argument("--bandwidth", type=float, default=None, help="KDE bandwidth in state units (default: Scott)")
     toy.add_argument("--endings", action="store_true",
                      help="also print the fraction of each seed's episodes ending at the goal and at the trap")
+    toy.add_argument("--endings-only", action="store_true",
+                     help="print that table and draw no figure (drawing takes most of the command's time)")
 
     runtime = commands.add_parser("runtime", help="training hours per 1M frames per agent and device")
     runtime.add_argument("paths", nargs="+", type=Path)

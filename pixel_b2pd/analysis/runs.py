@@ -18,10 +18,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
+import yaml
 from omegaconf import OmegaConf
 
 from pixel_b2pd import meta as run_meta
 
+# libyaml's parser where PyYAML has it: OmegaConf.load's pure-Python one took ~65 ms a config, most of a table's
+# time over a study's hundred runs.
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 # Folders inside a run that never hold another run.
 _NOT_RUNS = {".hydra", ".submitit", "tb", "replay", "video", "trajectories"}
 
@@ -88,7 +92,7 @@ def _load_run(path: Path) -> Run | None:
     if not config_path.exists():
         config_path = path / ".hydra" / "config.yaml"
     try:
-        cfg = OmegaConf.load(config_path)
+        cfg = OmegaConf.create(yaml.load(config_path.read_text(), Loader=_YAML_LOADER))
         identity = {key: OmegaConf.select(cfg, key, throw_on_resolution_failure=False)
                     for key in ("task.name", "agent.name", "obs.type", "seed", "task.suite", "discount")}
     except Exception:  # not a run's config (or an unreadable one): not a run

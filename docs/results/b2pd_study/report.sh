@@ -4,23 +4,20 @@
 # Stage 1_100k scores its runs at each of the paper's checkpoints (30k, 50k, 100k frames). Stage 2_100k reads
 # the backbones' and the default b2pd agents' runs from the baselines' logs (docs/results/baselines/runs, the
 # same runs serve both) and its ablations from stage2_100k/. Stage 3 (pixels) writes its figures to
-# figures/pixels/.
+# figures/pixels/. TABLES_ONLY=1 prints the tables and leaves the figures as they are; update_page.py STAGE puts
+# the tables into the study page.
 set -euo pipefail
 stage=${1:?usage: report.sh STAGE (1, 1_100k, 2, 2_100k or 3)}
 here="$(cd "$(dirname "$0")" && pwd)"
 S="$here/stage$stage"
 cd "$here/../../.."
 analysis() { python -m pixel_b2pd.analysis "$@"; }
+figure() { [ -n "${TABLES_ONLY:-}" ] || analysis "$@" > /dev/null; }
 # Stage 1's diagnostics columns, in its tables' order.
 toy_diagnostics=alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_beats_mode_frac,anchor_positive_frac
 
-# The table of where each configuration's recorded episodes end, at the CHECKPOINTS given (its figure discarded).
-endings() {
-  local scratch
-  scratch=$(mktemp -d)
-  analysis toy-heatmap "$S" --labels folder --checkpoints "$1" --endings --out "$scratch" | grep '^|'
-  rm -r "$scratch"
-}
+# The table of where each configuration's recorded episodes end, at the CHECKPOINTS given.
+endings() { analysis toy-heatmap "$S" --labels folder --checkpoints "$1" --endings-only; }
 
 # The tables of a toy stage run to 30k frames (stages 1 and 3): the return at 30k, the mean over its 7
 # evaluations, where its recorded episodes end, and the diagnostics COLUMNS given.
@@ -39,20 +36,20 @@ stage1() {
   toy_tables_30k "$toy_diagnostics"
   main=("$S/sac" "$S/sac_fixed" "$S/b2pd_nll" "$S/b2pd_nll_prior" "$S/b2pd_kl_sg_prior" "$S/b2pd_rkl_prior"
         "$S/b2pd_mse_prior" "$S/b2pd_mse_sample_prior")
-  analysis curves "${main[@]}" --labels folder --out "$here/figures" > /dev/null
-  analysis b2pd-diagnostics "$S/sac" "$S/b2pd_nll" "$S/b2pd_nll_prior" "$S/b2pd_kl_sg" "$S/b2pd_kl_sg_prior" \
-      "$S/b2pd_rkl" "$S/b2pd_rkl_prior" --labels folder --out "$here/figures" > /dev/null
-  analysis toy-heatmap "${main[@]}" --labels folder --checkpoints 30000 --out "$here/figures" > /dev/null
+  figure curves "${main[@]}" --labels folder --out "$here/figures"
+  figure b2pd-diagnostics "$S/sac" "$S/b2pd_nll" "$S/b2pd_nll_prior" "$S/b2pd_kl_sg" "$S/b2pd_kl_sg_prior" \
+      "$S/b2pd_rkl" "$S/b2pd_rkl_prior" --labels folder --out "$here/figures"
+  figure toy-heatmap "${main[@]}" --labels folder --checkpoints 30000 --out "$here/figures"
   # The fixed temperature with either prior; the prior's options one at a time (rkl, the tuned temperature)
   # between the shipped and the non-collapsing prior, and the latter's two zeta alternatives.
   local fixed=("$S/sac_fixed") reading option
   for reading in nll kl_sg rkl mse mse_sample; do fixed+=("$S/b2pd_${reading}_fixed" "$S/b2pd_${reading}_prior_fixed"); done
-  analysis curves "${fixed[@]}" --labels folder --out "$here/figures/fixed" > /dev/null
+  figure curves "${fixed[@]}" --labels folder --out "$here/figures/fixed"
   local options=("$S/b2pd_rkl")
   for option in unclipped kl_mean kl_half q_normalize; do options+=("$S/b2pd_rkl_$option"); done
   options+=("$S/b2pd_rkl_prior" "$S/b2pd_rkl_prior_zeta_positive" "$S/b2pd_rkl_prior_policy_mean")
-  analysis b2pd-diagnostics "${options[@]}" --labels folder --out "$here/figures/prior_options" > /dev/null
-  analysis curves "${options[@]}" --labels folder --out "$here/figures/prior_options" > /dev/null
+  figure b2pd-diagnostics "${options[@]}" --labels folder --out "$here/figures/prior_options"
+  figure curves "${options[@]}" --labels folder --out "$here/figures/prior_options"
 }
 
 stage1_100k() {
@@ -67,9 +64,9 @@ stage1_100k() {
   endings 30000,50000,100000
   echo "### Diagnostics, averaged over the updates between 95k and 100k frames"
   analysis table "$S" --labels folder --last 1 --decimals 2 --column "$toy_diagnostics"
-  analysis curves "$S" --labels folder --out "$here/figures/100k" > /dev/null
-  analysis b2pd-diagnostics "$S" --labels folder --out "$here/figures/100k" > /dev/null
-  analysis toy-heatmap "$S" --labels folder --checkpoints 30000,50000,100000 --out "$here/figures/100k" > /dev/null
+  figure curves "$S" --labels folder --out "$here/figures/100k"
+  figure b2pd-diagnostics "$S" --labels folder --out "$here/figures/100k"
+  figure toy-heatmap "$S" --labels folder --checkpoints 30000,50000,100000 --out "$here/figures/100k"
 }
 
 stage2() {
@@ -82,8 +79,8 @@ stage2() {
     analysis table "$S/$task" --labels folder --last 1 --decimals 2 \
         --column alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_positive_frac,anchor_beats_mode_frac
   done
-  analysis curves "$S" --labels folder --out "$here/figures" > /dev/null
-  analysis b2pd-diagnostics "$S/hopper" "$S/inverted_double_pendulum" --labels folder --out "$here/figures" > /dev/null
+  figure curves "$S" --labels folder --out "$here/figures"
+  figure b2pd-diagnostics "$S/hopper" "$S/inverted_double_pendulum" --labels folder --out "$here/figures"
 }
 
 stage2_100k() {
@@ -116,9 +113,9 @@ stage2_100k() {
     echo "### $task: diagnostics, averaged over the updates between 95k and 100k steps"
     analysis table "${task_runs[@]}" --labels folder --last 1 --decimals 2 \
         --column alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_positive_frac,anchor_beats_mode_frac
-    analysis b2pd-diagnostics "${task_runs[@]}" --labels folder --out "$here/figures/100k" > /dev/null
+    figure b2pd-diagnostics "${task_runs[@]}" --labels folder --out "$here/figures/100k"
   done
-  analysis curves "${runs[@]}" --labels folder --out "$here/figures/100k" > /dev/null
+  figure curves "${runs[@]}" --labels folder --out "$here/figures/100k"
 }
 
 stage3() {
@@ -136,9 +133,9 @@ stage3() {
     echo "### Return at 30k frames minus ${reference}'s on the same seed"
     analysis table "$S" --labels folder --transpose --last 1 --paired-with "$reference"
   done
-  analysis curves "$S" --labels folder --out "$here/figures/pixels" > /dev/null
-  analysis b2pd-diagnostics "$S" --labels folder --out "$here/figures/pixels" > /dev/null
-  analysis toy-heatmap "$S" --labels folder --checkpoints 30000 --out "$here/figures/pixels" > /dev/null
+  figure curves "$S" --labels folder --out "$here/figures/pixels"
+  figure b2pd-diagnostics "$S" --labels folder --out "$here/figures/pixels"
+  figure toy-heatmap "$S" --labels folder --checkpoints 30000 --out "$here/figures/pixels"
 }
 
 case "$stage" in
