@@ -77,7 +77,7 @@ def test_stacking_feasibility_measures_both_ways_to_stack(monkeypatch, capsys):
     assert "vmap critic+actor steps: 1 seed" in line and "stacked MLP: 1 seed" in line
 
 
-update_page = load(RESULTS / "b2pd_study" / "update_page.py")
+update_page = load(RESULTS / "update_page.py")
 
 PAGE = """# Study
 <!-- report.sh 2: begin -->
@@ -117,10 +117,10 @@ def test_update_page_refuses_a_report_that_does_not_start_at_a_title():
         update_page.splice(PAGE, "2", "| stray |\n### Return\n")
 
 
-@pytest.mark.slow   # every stage's tables from the committed runs (~10-25 s a stage)
-@pytest.mark.parametrize("stage", update_page.STAGES)
-def test_the_study_pages_tables_are_the_committed_runs(stage, monkeypatch, capsys):
+@pytest.mark.slow   # every report's tables from the committed runs (~5-20 s a report)
+@pytest.mark.parametrize("report", update_page.REPORTS)
+def test_the_pages_tables_are_the_committed_runs(report, monkeypatch, capsys):
     monkeypatch.setenv("PATH", f"{Path(sys.executable).parent}:{os.environ['PATH']}")   # report.sh's python
-    figures = {path: path.stat().st_mtime_ns for path in (RESULTS / "b2pd_study" / "figures").rglob("*.png")}
-    assert update_page.main([stage, "--check"]) == 0, capsys.readouterr().err
+    figures = {path: path.stat().st_mtime_ns for path in RESULTS.rglob("*.png")}
+    assert update_page.main([report, "--check"]) == 0, capsys.readouterr().err
     assert {path: path.stat().st_mtime_ns for path in figures} == figures   # TABLES_ONLY: no figure remade

@@ -4,8 +4,8 @@
 # Stage 1_100k scores its runs at each of the paper's checkpoints (30k, 50k, 100k frames). Stage 2_100k reads
 # the backbones' and the default b2pd agents' runs from the baselines' logs (docs/results/baselines/runs, the
 # same runs serve both) and its ablations from stage2_100k/. Stage 3 (pixels) writes its figures to
-# figures/pixels/. TABLES_ONLY=1 prints the tables and leaves the figures as they are; update_page.py STAGE puts
-# the tables into the study page.
+# figures/pixels/. TABLES_ONLY=1 prints the tables and leaves the figures as they are; ../update_page.py STAGE
+# puts the tables into the study page.
 set -euo pipefail
 stage=${1:?usage: report.sh STAGE (1, 1_100k, 2, 2_100k or 3)}
 here="$(cd "$(dirname "$0")" && pwd)"
