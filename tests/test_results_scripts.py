@@ -117,6 +117,15 @@ def test_update_page_refuses_a_report_that_does_not_start_at_a_title():
         update_page.splice(PAGE, "2", "| stray |\n### Return\n")
 
 
+def test_update_page_leaves_the_page_alone_when_the_report_fails(tmp_path, monkeypatch, capsys):
+    page = tmp_path / "page.md"
+    page.write_text(PAGE)
+    monkeypatch.setattr(update_page, "HERE", tmp_path / "docs" / "results")
+    monkeypatch.setattr(update_page, "REPORTS", {"2": (page, ["bash", "-c", "echo '### Return'; exit 3"])})
+    assert update_page.main(["2"]) == 2
+    assert page.read_text() == PAGE and "failed (exit 3" in capsys.readouterr().err
+
+
 @pytest.mark.slow   # every report's tables from the committed runs (~5-20 s a report)
 @pytest.mark.parametrize("report", update_page.REPORTS)
 def test_the_pages_tables_are_the_committed_runs(report, monkeypatch, capsys):

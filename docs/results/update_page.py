@@ -74,8 +74,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     path, command = REPORTS[args.report]
     page_name = path.relative_to(HERE.parents[1])
-    report = subprocess.run(command, check=True, stdout=subprocess.PIPE, text=True,
-                            env={**os.environ, "TABLES_ONLY": "1"}).stdout
+    made = subprocess.run(command, stdout=subprocess.PIPE, text=True, env={**os.environ, "TABLES_ONLY": "1"})
+    if made.returncode:
+        print(f"update_page.py: '{' '.join(command[1:])}' failed (exit {made.returncode}; its message is above); "
+              f"{page_name} is left as it was.", file=sys.stderr)
+        return 2
+    report = made.stdout
     original = path.read_text()
     try:
         page, changed = splice(original, args.report, report)
