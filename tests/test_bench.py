@@ -69,6 +69,8 @@ def test_flops_count_what_b2pd_adds_and_scale_with_the_batch(tmp_path):
     assert counts["sac", 16] == pytest.approx(2 * counts["sac", 8], rel=1e-6)
 
 
+# bf16 on purpose: the warning that it is emulated on a CPU without native bfloat16 is test_build's to check.
+@pytest.mark.filterwarnings("ignore:precision=bf16 on a cpu without native bfloat16")
 def test_a_pixel_measurement_in_bf16_with_a_video(tmp_path):
     line = measure(bench_config("task=toy", "obs=pixels", "agent=drqv2", "image_size=32", "agent.hidden_dim=32",
                                 "batch_size=8", "replay_capacity=500", "max_episode_frames=20", "torch_threads=1",
