@@ -19,11 +19,12 @@ toy_diagnostics=alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidat
 # The table of where each configuration's recorded episodes end, at the CHECKPOINTS given.
 endings() { analysis toy-heatmap "$S" --labels folder --checkpoints "$1" --endings-only; }
 
-# The tables of a toy stage run to 30k frames (stages 1 and 3): the return at 30k, the mean over its 7
-# evaluations, where its recorded episodes end, and the diagnostics COLUMNS given.
+# The tables of a toy stage run to 30k frames (stages 1 and 3): the return at 30k (with the IQM and mean over
+# runs where AGGREGATES is empty; "--no-aggregates" leaves them out), the mean over its 7 evaluations, where
+# its recorded episodes end, and the diagnostics COLUMNS given. Usage: toy_tables_30k COLUMNS AGGREGATES
 toy_tables_30k() {
   echo "### Return at 30k frames (the last evaluation)"
-  analysis table "$S" --labels folder --transpose --last 1 --no-aggregates
+  analysis table "$S" --labels folder --transpose --last 1 $2
   echo "### Mean return over the 7 evaluations from 0 to 30k frames (how early it learns)"
   analysis table "$S" --labels folder --transpose --last 7 --no-aggregates
   echo "### Where the 100 recorded episodes at 30k end"
@@ -33,7 +34,8 @@ toy_tables_30k() {
 }
 
 stage1() {
-  toy_tables_30k "$toy_diagnostics"
+  # Three seeds each: an IQM of three runs trims none of them, so it would repeat the mean.
+  toy_tables_30k "$toy_diagnostics" --no-aggregates
   main=("$S/sac" "$S/sac_fixed" "$S/b2pd_nll" "$S/b2pd_nll_prior" "$S/b2pd_kl_sg_prior" "$S/b2pd_rkl_prior"
         "$S/b2pd_mse_prior" "$S/b2pd_mse_sample_prior")
   figure curves "${main[@]}" --labels folder --out "$here/figures"
@@ -88,8 +90,8 @@ stage2_100k() {
   for task in halfcheetah hopper; do for agent in sac b2pd_sac td3 b2pd_td3; do
     [ -d "$baselines/$task/$agent" ] && runs+=("$baselines/$task/$agent"); done; done
   [ -d "$S" ] && runs+=("$S")
-  echo "### Return at 100k steps (the last evaluation)"
-  analysis table "${runs[@]}" --labels folder --transpose --last 1 --no-aggregates
+  echo "### Return at 100k steps (the last evaluation), and the IQM and mean over both tasks' runs"
+  analysis table "${runs[@]}" --labels folder --transpose --last 1
   echo "### Mean return over the 11 evaluations from 0 to 100k steps (how early it learns)"
   analysis table "${runs[@]}" --labels folder --transpose --last 11 --no-aggregates
   # Runs of one seed share their first steps whatever the agent: each b2pd agent and each of its ablations
@@ -120,7 +122,7 @@ stage2_100k() {
 
 stage3() {
   # DrQ-v2 has no temperature (its exploration std follows a schedule): alpha leaves the list wherever it is.
-  toy_tables_30k "$(tr , '\n' <<<"$toy_diagnostics" | grep -vx alpha | paste -sd , -),zeta_mean,distill_loss"
+  toy_tables_30k "$(tr , '\n' <<<"$toy_diagnostics" | grep -vx alpha | paste -sd , -),zeta_mean,distill_loss" ""
   # Where the default falls behind DrQ-v2 (15k to 20k frames), and whether an ablation does.
   local frames
   for frames in 15000 20000; do
