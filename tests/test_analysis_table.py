@@ -245,6 +245,20 @@ def test_rliable_aggregates_on_synthetic_scores():
     assert metrics["b"]["IQM"][0] == pytest.approx(0.85)
 
 
+def test_the_bootstrap_intervals_are_the_seeds_and_leave_numpys_global_stream_alone():
+    scores = {"a": np.random.default_rng(1).random((5, 2)), "b": np.random.default_rng(2).random((5, 2))}
+    np.random.seed(123)
+    expected_draw = np.random.random()
+    np.random.seed(123)
+    first = stats.aggregate_metrics(scores, reps=200, seed=3)
+    assert np.random.random() == expected_draw
+    assert stats.aggregate_metrics(scores, reps=200, seed=3) == first
+    assert stats.aggregate_metrics(scores, reps=200, seed=4) != first
+    pairs = {("a", "b"): (scores["a"], scores["b"])}
+    assert (stats.improvement_probabilities(pairs, reps=200, seed=3)
+            == stats.improvement_probabilities(pairs, reps=200, seed=3))
+
+
 def test_probability_of_improvement_on_synthetic_scores():
     # Task 1: x = [1, 2] vs y = [1.5, 0] -> 3 of 4 pairs favour x; task 2: x always better -> 1. Mean 0.875.
     x = np.array([[1.0, 5.0], [2.0, 6.0]])

@@ -84,12 +84,19 @@ def normalise(scores: np.ndarray | float, low: float, high: float) -> np.ndarray
 def _interval_estimates(score_dict: dict, func, reps: int, seed: int):
     from rliable import library as rly
 
-    with warnings.catch_warnings():
-        # rliable passes a RandomState to arch, which warns about its future default.
-        warnings.simplefilter("ignore", FutureWarning)
-        return rly.get_interval_estimates(score_dict, func, reps=reps,
-                                          confidence_interval_size=CONFIDENCE,
-                                          random_state=np.random.RandomState(seed))
+    # rliable's stratified bootstrap draws its resamples from numpy's global generator (np.random.choice),
+    # not from the random_state it is given: seeded here, or the same table's CIs change from call to call.
+    global_state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        with warnings.catch_warnings():
+            # rliable passes a RandomState to arch, which warns about its future default.
+            warnings.simplefilter("ignore", FutureWarning)
+            return rly.get_interval_estimates(score_dict, func, reps=reps,
+                                              confidence_interval_size=CONFIDENCE,
+                                              random_state=np.random.RandomState(seed))
+    finally:
+        np.random.set_state(global_state)
 
 
 AGGREGATE_NAMES = ("IQM", "Mean", "Optimality gap")
