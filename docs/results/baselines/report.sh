@@ -8,6 +8,7 @@ here="$(cd "$(dirname "$0")" && pwd)"
 R="$here/runs"
 cd "$here/../../.."
 analysis() { python -m pixel_b2pd.analysis "$@"; }
+figure() { [ -n "${TABLES_ONLY:-}" ] || analysis "$@" > /dev/null; }
 family() { for agent in "$@"; do for task in halfcheetah hopper; do
   [ -d "$R/$task/$agent" ] && echo "$R/$task/$agent"; done; done; }
 
@@ -24,6 +25,6 @@ done
 # authors' curves of its members. Usage: plot_family FAMILY REFERENCE_CSV|- AGENT...
 plot_family() { local out=$1 reference=(); [ "$2" = - ] || reference=(--reference "$2"); shift 2
   mapfile -t dirs < <(family "$@")
-  if [ ${#dirs[@]} -gt 0 ] && [ -z "${TABLES_ONLY:-}" ]; then analysis curves "${dirs[@]}" --labels folder "${reference[@]}" --out "$here/figures/$out" > /dev/null; fi; }
+  if [ ${#dirs[@]} -gt 0 ]; then figure curves "${dirs[@]}" --labels folder "${reference[@]}" --out "$here/figures/$out"; fi; }
 plot_family td3_family "$here/published_curves.csv" ddpg td3 nnac alh b2pd_td3
 plot_family sac_family - sac icm bac b2pd_sac
