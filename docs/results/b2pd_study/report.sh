@@ -11,8 +11,7 @@ stage=${1:?usage: report.sh STAGE (1, 1_100k, 2, 2_100k or 3)}
 here="$(cd "$(dirname "$0")" && pwd)"
 S="$here/stage$stage"
 cd "$here/../../.."
-analysis() { python -m pixel_b2pd.analysis "$@"; }
-figure() { [ -n "${TABLES_ONLY:-}" ] || analysis "$@" > /dev/null; }
+. "$here/../report_lib.sh"
 # Stage 1's diagnostics columns, in its tables' order.
 toy_diagnostics=alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_beats_mode_frac,anchor_positive_frac
 

@@ -7,8 +7,7 @@ set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 R="$here/runs"
 cd "$here/../../.."
-analysis() { python -m pixel_b2pd.analysis "$@"; }
-figure() { [ -n "${TABLES_ONLY:-}" ] || analysis "$@" > /dev/null; }
+. "$here/../report_lib.sh"
 family() { for agent in "$@"; do for task in halfcheetah hopper; do
   [ -d "$R/$task/$agent" ] && echo "$R/$task/$agent"; done; done; }
 
