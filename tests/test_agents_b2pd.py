@@ -438,6 +438,21 @@ def test_without_its_terms_b2pd_updates_the_critic_and_actor_exactly_as_its_back
             assert torch.equal(a, b), name
 
 
+def test_b2pd_td3_at_eta_0_alone_is_td3_at_d_1():
+    # SDA adds no noise to TD3, which predicts no std, so stage2_100k.txt's td3_delay1 is b2pd_td3's eta = 0 run.
+    ablated = build("b2pd_td3", "state", "agent.b2pd.eta=0")
+    plain = build("td3", "state", "agent.actor_update_every=1", "agent.target_update_every=1")
+    assert ablated.b2pd.target_noise == "sda"
+    batch = batch_for("state", n=32)
+    for agent in (plain, ablated):
+        torch.manual_seed(5)   # one seed for the three updates: TD3's own draws must stay in step too
+        for _ in range(3):
+            agent.update(batch, agent.num_expl_steps + 10)
+    for name in ("actor", "critic", "actor_target", "critic_target"):
+        for a, b in zip(getattr(plain, name).parameters(), getattr(ablated, name).parameters()):
+            assert torch.equal(a, b), name
+
+
 @pytest.mark.parametrize("agent", B2PD_AGENTS)
 def test_update_order_follows_algorithm_1(agent):
     model = build(agent, "state", "agent.actor_update_every=1", "agent.target_update_every=1")
