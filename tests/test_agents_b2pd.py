@@ -407,6 +407,12 @@ def batch_for(obs: str, n: int = 8) -> Batch:
                  torch.full((n, 1), 0.9), make())
 
 
+def assert_same_weights(plain: nn.Module, ablated: nn.Module, *names: str) -> None:
+    for name in names:
+        for a, b in zip(getattr(plain, name).parameters(), getattr(ablated, name).parameters()):
+            assert torch.equal(a, b), name
+
+
 def test_every_backbone_has_its_b2pd_agent():
     # A backbone's yaml names itself its backbone; the baselines built on one (ddpg, bac, icm) name it.
     backbones = {p.stem for p in (REPO / "cfgs" / "agent").glob("*.yaml") if f"\nbackbone: {p.stem}\n" in p.read_text()}
@@ -424,18 +430,14 @@ def test_without_its_terms_b2pd_updates_the_critic_and_actor_exactly_as_its_back
     plain = build(backbone, obs, f"agent.actor_update_every={ablated.actor_update_every}",
                   f"agent.target_update_every={ablated.target_update_every}")
     assert type(plain) is type(ablated) and ablated.b2pd is not None
-    for name in ("encoder", "actor", "critic"):
-        for a, b in zip(getattr(plain, name).parameters(), getattr(ablated, name).parameters()):
-            assert torch.equal(a, b)
+    assert_same_weights(plain, ablated, "encoder", "actor", "critic")
     batch = batch_for(obs)
     step = max(plain.num_expl_steps, ablated.num_expl_steps) + 10
     for _ in range(2):   # two updates, so that delayed actor updates happen too
         for agent_ in (plain, ablated):
             torch.manual_seed(5 + agent_.num_updates)
             agent_.update(batch, step)
-    for name in ("encoder", "actor", "critic", "critic_target"):
-        for a, b in zip(getattr(plain, name).parameters(), getattr(ablated, name).parameters()):
-            assert torch.equal(a, b), name
+    assert_same_weights(plain, ablated, "encoder", "actor", "critic", "critic_target")
 
 
 def test_b2pd_td3_at_eta_0_alone_is_td3_at_d_1():
@@ -448,9 +450,7 @@ def test_b2pd_td3_at_eta_0_alone_is_td3_at_d_1():
         torch.manual_seed(5)   # one seed for the three updates: TD3's own draws must stay in step too
         for _ in range(3):
             agent.update(batch, agent.num_expl_steps + 10)
-    for name in ("actor", "critic", "actor_target", "critic_target"):
-        for a, b in zip(getattr(plain, name).parameters(), getattr(ablated, name).parameters()):
-            assert torch.equal(a, b), name
+    assert_same_weights(plain, ablated, "actor", "critic", "actor_target", "critic_target")
 
 
 @pytest.mark.parametrize("agent", B2PD_AGENTS)
