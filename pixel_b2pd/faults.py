@@ -91,12 +91,15 @@ def logged_frames(run_dir: Path) -> dict[str, list[tuple[int, int]]]:
         path = run_dir / f"{kind}.csv"
         rows[kind] = []
         if path.exists():
+            # One read, then whole lines only: read lazily while the run appends, the header's first part and
+            # its rest could arrive in two reads and the rest be taken for a row.
             with open(path, newline="") as f:
-                for row in csv.DictReader(f):
-                    try:
-                        rows[kind].append((int(float(row["frame"])), int(float(row["episode_length"]))))
-                    except (TypeError, ValueError):
-                        continue   # a row the kill cut short; a resume drops it
+                lines = [line for line in f.read().splitlines(keepends=True) if line.endswith("\n")]
+            for row in csv.DictReader(lines):
+                try:
+                    rows[kind].append((int(float(row["frame"])), int(float(row["episode_length"]))))
+                except (TypeError, ValueError):
+                    continue   # a row the kill cut short; a resume drops it
     return rows
 
 
