@@ -120,6 +120,14 @@ def check_critic_step(agent, batch, expected_target) -> None:
     assert np.isclose(metrics["critic_loss"], (F.mse_loss(q1, y) + F.mse_loss(q2, y)).item(), atol=1e-5)
 
 
+def assert_same_weights(first: torch.nn.Module, second: torch.nn.Module, *parts: str) -> None:
+    """Each named submodule (the whole module if none is named) holds bit-identical parameters in both."""
+    for part in parts or ("",):
+        pairs = zip(first.get_submodule(part).parameters(), second.get_submodule(part).parameters(), strict=True)
+        for a, b in pairs:
+            assert torch.equal(a, b), part or "a parameter"
+
+
 def read_csv(path: Path) -> list[dict[str, str]]:
     import csv
 

@@ -383,7 +383,7 @@ def test_zeta_under_bf16_compares_in_float32():
 
 # ---------------------------------------------------------------------- composed onto the backbones
 
-from conftest import REPO, compose_config  # noqa: E402
+from conftest import REPO, assert_same_weights, compose_config  # noqa: E402
 from pixel_b2pd.agents.base import Batch  # noqa: E402
 from pixel_b2pd.config import make_agent  # noqa: E402
 
@@ -405,12 +405,6 @@ def batch_for(obs: str, n: int = 8) -> Batch:
         make = lambda: torch.randn(n, *OBS_SHAPES[obs], generator=gen)  # noqa: E731
     return Batch(make(), torch.rand(n, 2, generator=gen) * 2 - 1, torch.rand(n, 1, generator=gen),
                  torch.full((n, 1), 0.9), make())
-
-
-def assert_same_weights(plain: nn.Module, ablated: nn.Module, *names: str) -> None:
-    for name in names:
-        for a, b in zip(getattr(plain, name).parameters(), getattr(ablated, name).parameters()):
-            assert torch.equal(a, b), name
 
 
 def test_every_backbone_has_its_b2pd_agent():

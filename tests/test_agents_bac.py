@@ -7,7 +7,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from conftest import compose_config, fixed_batch
+from conftest import assert_same_weights, compose_config, fixed_batch
 from pixel_b2pd.agents.bac import expectile_loss
 from pixel_b2pd.config import make_agent
 
@@ -83,7 +83,5 @@ def test_lambda_zero_trains_exactly_what_sac_trains():
         for agent in agents:
             torch.manual_seed(7 + agent.num_updates)
             agent.update(batch, step=10_000)
-    for name in ("actor", "critic", "critic_target"):
-        for a, b in zip(getattr(sac, name).parameters(), getattr(bac, name).parameters()):
-            assert torch.equal(a, b), name
+    assert_same_weights(sac, bac, "actor", "critic", "critic_target")
     assert sac.log_alpha.item() == bac.log_alpha.item()

@@ -2,7 +2,7 @@
 
 import torch
 
-from conftest import compose_config, fixed_batch
+from conftest import assert_same_weights, compose_config, fixed_batch
 from pixel_b2pd.agents.extension import Extension
 from pixel_b2pd.config import make_agent
 
@@ -74,5 +74,4 @@ def test_an_extension_that_changes_nothing_leaves_the_backbones_update_as_it_is(
         torch.manual_seed(1)
         agent.update(batch, step=10_000)
         agents.append(agent)
-    for a, b in zip(agents[0].parameters(), agents[1].parameters()):
-        assert torch.equal(a, b)
+    assert_same_weights(*agents)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import compose_config, fixed_batch, read_csv, state_workspace
+from conftest import assert_same_weights, compose_config, fixed_batch, read_csv, state_workspace
 from pixel_b2pd.config import make_agent
 from pixel_b2pd.envs.base import TimeStep
 from pixel_b2pd.replay import ReplayBuffer
@@ -105,7 +105,5 @@ def test_eta_zero_trains_exactly_what_sac_trains_and_the_update_steps_the_models
             torch.manual_seed(7 + agent.num_updates)
             metrics = agent.update(batch, step=10_000)
     assert metrics["icm_intrinsic_reward"] == 0.0 and metrics["icm_forward_loss"] > 0
-    for name in ("actor", "critic", "critic_target"):
-        for a, b in zip(getattr(sac, name).parameters(), getattr(icm, name).parameters()):
-            assert torch.equal(a, b), name
+    assert_same_weights(sac, icm, "actor", "critic", "critic_target")
     assert any(not torch.equal(a, b) for a, b in zip(models_before, icm.icm.parameters()))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import compose_config, fixed_batch
+from conftest import assert_same_weights, compose_config, fixed_batch
 from pixel_b2pd.agents.base import Batch
 from pixel_b2pd.agents.nnac import InvertedFileIndex, Transitions, nearest
 from pixel_b2pd.config import make_agent
@@ -170,9 +170,7 @@ def test_after_its_episodes_the_agent_updates_exactly_as_td3():
         for agent in agents:
             torch.manual_seed(7 + agent.num_updates)
             agent.update(batch, step=10_000)
-    for name in ("actor", "actor_target", "critic", "critic_target"):
-        for a, b in zip(getattr(td3, name).parameters(), getattr(nnac, name).parameters()):
-            assert torch.equal(a, b), name
+    assert_same_weights(td3, nnac, "actor", "actor_target", "critic", "critic_target")
 
 
 def test_the_episode_count_and_kept_transitions_survive_a_snapshot():
