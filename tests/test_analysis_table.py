@@ -227,6 +227,13 @@ def test_duplicate_runs_keep_the_one_with_most_evaluations(tmp_path):
     assert len(runs.duplicates) == 1
 
 
+def test_a_row_cut_short_by_a_kill_or_a_run_still_writing_is_left_out(tmp_path):
+    run_dir = make_run(tmp_path, "toy", "sac", 1, [10.0, 20.0, 30.0], suite="toy")
+    with open(run_dir / "eval.csv", "a") as f:
+        f.write("3000,3000,3,4")   # of 45.5
+    assert find_runs([tmp_path]).runs[0].score(10) == pytest.approx(20.0)
+
+
 def test_normalisation_ranges():
     assert stats.score_range("walker_walk", "dmc", np.array([3.0]), {}) == (0.0, 1000.0, "dmc range")
     assert stats.score_range("toy", "toy", np.array([3.0, 7.0, 5.0]), {}) == (3.0, 7.0, "min-max of these runs")

@@ -13,6 +13,7 @@ options that not all runs share.
 from __future__ import annotations
 
 import functools
+import io
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -79,7 +80,9 @@ class Run:
 
 def _read_csv(path: Path) -> pd.DataFrame:
     try:
-        frame = pd.read_csv(path)
+        text = path.read_text()
+        # A run still writing, or killed mid-row, ends in a row cut short, whose last number may be cut too.
+        frame = pd.read_csv(io.StringIO(text[:text.rfind("\n") + 1]))
     except (FileNotFoundError, pd.errors.EmptyDataError):
         return pd.DataFrame({"frame": pd.Series(dtype=float), "episode_reward": pd.Series(dtype=float)})
     if "episode_reward" in frame:
