@@ -266,6 +266,19 @@ def test_the_bootstrap_intervals_are_the_seeds_and_leave_numpys_global_stream_al
             == stats.improvement_probabilities(pairs, reps=200, seed=3))
 
 
+def test_improvement_adds_the_probability_of_any_two_labels_and_refuses_an_unknown_one(tmp_path, capsys):
+    # walker: x = [10, 20] vs y = [15, 0], 3 of 4 pairs favour x; cheetah: x always ahead. Mean 0.875.
+    for task, x, y in (("walker_walk", (10.0, 20.0), (15.0, 0.0)), ("cheetah_run", (50.0, 60.0), (5.0, 6.0))):
+        for seed, (x_score, y_score) in enumerate(zip(x, y), start=1):
+            make_run(tmp_path, task, "td3_delay1", seed, [x_score])
+            make_run(tmp_path, task, "td3", seed, [y_score])
+    assert main(["table", str(tmp_path), "--last", "1", "--reps", "200", "--improvement", "td3_delay1", "td3"]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| P(")]
+    assert len(rows) == 1 and rows[0].startswith("| P(td3_delay1 > td3) | 0.88 [")
+    assert main(["table", str(tmp_path), "--last", "1", "--improvement", "td3_delay1", "td4"]) == 2
+    assert "'td4' names no configuration" in capsys.readouterr().err
+
+
 def test_probability_of_improvement_on_synthetic_scores():
     # Task 1: x = [1, 2] vs y = [1.5, 0] -> 3 of 4 pairs favour x; task 2: x always better -> 1. Mean 0.875.
     x = np.array([[1.0, 5.0], [2.0, 6.0]])

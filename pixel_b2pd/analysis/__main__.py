@@ -31,7 +31,8 @@ def _table(args: argparse.Namespace) -> None:
     else:
         print(table.report(runset, last=args.last, decimals=args.decimals, latex=args.latex,
                            aggregates=not args.no_aggregates, reps=args.reps, seed=args.seed,
-                           score_ranges=dict(args.score_range), column=args.column, transpose=args.transpose),
+                           score_ranges=dict(args.score_range), column=args.column, transpose=args.transpose,
+                           improvements=[tuple(pair) for pair in args.improvement]),
               end="")
         return
     print(text, end="")   # without aggregates: the table and the notes on its runs
@@ -126,6 +127,9 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
     table.add_argument("--score-range", type=_score_range, action="append", default=[], metavar="TASK=LOW,HIGH",
                        help="normalise TASK's scores with this range in the aggregates (repeatable)")
+    table.add_argument("--improvement", nargs=2, action="append", default=[], metavar=("X", "Y"),
+                       help="also the probability of improvement P(X > Y) of two labels (repeatable; each b2pd_X "
+                            "against X is always given)")
     table.set_defaults(run=_table)
 
     def figure_command(name: str, help: str, run) -> argparse.ArgumentParser:

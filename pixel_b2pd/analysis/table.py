@@ -13,7 +13,7 @@ and the probability that each ``b2pd_X`` improves on ``X``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -208,7 +208,14 @@ def b2pd_pairs(labels: list[str]) -> list[tuple[str, str]]:
 
 
 def aggregates_section(runset: RunSet, last: int = LAST_EVALUATIONS, reps: int = 2000, seed: int = 0,
-                       score_ranges: dict[str, tuple[float, float]] | None = None, latex: bool = False) -> str:
+                       score_ranges: dict[str, tuple[float, float]] | None = None, latex: bool = False,
+                       improvements: Sequence[tuple[str, str]] = ()) -> str:
+    """rliable's aggregates, and P(X > Y) for each B2PD agent against its backbone and each pair in ``improvements``."""
+    for pair in improvements:
+        unknown = [label for label in pair if label not in runset.labels]
+        if unknown:
+            raise UnknownLabelError(f"--improvement {' '.join(pair)}: {', '.join(map(repr, unknown))} names no "
+                                    f"configuration of these runs; their labels are: {', '.join(runset.labels)}.")
     inputs = aggregate_inputs(runset, last, score_ranges)
     if not inputs.tasks:
         return note("Aggregates: no task has runs of every agent.", latex)
@@ -221,6 +228,7 @@ def aggregates_section(runset: RunSet, last: int = LAST_EVALUATIONS, reps: int =
         f"Aggregates over {len(inputs.tasks)} task(s) of normalised scores, point estimate "
         f"[95% stratified-bootstrap CI, {reps} resamples] (rliable); optimality gap: lower is better.")))
     pairs = b2pd_pairs(list(inputs.normalised))
+    pairs += [pair for pair in improvements if pair not in pairs and all(label in inputs.normalised for label in pair)]
     if pairs:
         probabilities = improvement_probabilities(
             {pair: (inputs.normalised[pair[0]], inputs.normalised[pair[1]]) for pair in pairs}, reps=reps, seed=seed)
@@ -235,7 +243,7 @@ def aggregates_section(runset: RunSet, last: int = LAST_EVALUATIONS, reps: int =
 def report(runset: RunSet, last: int = LAST_EVALUATIONS, decimals: int = 1, latex: bool = False,
            aggregates: bool = True, reps: int = 2000, seed: int = 0,
            score_ranges: dict[str, tuple[float, float]] | None = None, column: str = "episode_reward",
-           transpose: bool = False) -> str:
+           transpose: bool = False, improvements: Sequence[tuple[str, str]] = ()) -> str:
     """The score table, the aggregates (of returns only) and the notes on what was left out, as printed by the CLI."""
     parts = [score_table(runset, last, decimals, latex, column, transpose)]
     aggregates = aggregates and column == "episode_reward"
@@ -244,6 +252,6 @@ def report(runset: RunSet, last: int = LAST_EVALUATIONS, decimals: int = 1, late
         parts.append(note(f"{len(short)} run(s) have fewer than {last} evaluations; their score averages all "
                           "of them.", latex))
     if aggregates:
-        parts.append(aggregates_section(runset, last, reps, seed, score_ranges, latex))
+        parts.append(aggregates_section(runset, last, reps, seed, score_ranges, latex, improvements))
     parts += [note(line, latex) for line in runset.notes()]
     return "\n\n".join(parts) + "\n"

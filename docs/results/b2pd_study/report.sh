@@ -90,7 +90,10 @@ stage2_100k() {
     [ -d "$baselines/$task/$agent" ] && runs+=("$baselines/$task/$agent"); done; done
   [ -d "$S" ] && runs+=("$S")
   echo "### Return at 100k steps (the last evaluation), and the IQM and mean over both tasks' runs"
-  analysis table "${runs[@]}" --labels folder --transpose --last 1
+  # td3_delay1 between TD3 and b2pd_td3: the delay's share, then B2PD's.
+  local improvements=()
+  compgen -G "$S/*/td3_delay1" > /dev/null && improvements=(--improvement td3_delay1 td3 --improvement b2pd_td3 td3_delay1)
+  analysis table "${runs[@]}" --labels folder --transpose --last 1 "${improvements[@]}"
   echo "### Mean return over the 11 evaluations from 0 to 100k steps (how early it learns)"
   analysis table "${runs[@]}" --labels folder --transpose --last 11 --no-aggregates
   # Runs of one seed share their first steps whatever the agent: each b2pd agent and each of its ablations
