@@ -279,6 +279,17 @@ def test_improvement_adds_the_probability_of_any_two_labels_and_refuses_an_unkno
     assert "'td4' names no configuration" in capsys.readouterr().err
 
 
+def test_the_probability_of_improvement_is_rliables_to_the_last_bit():
+    from rliable import metrics
+
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        runs_x, runs_y, tasks = rng.integers(1, 6, size=3)
+        x = rng.integers(0, 4, size=(runs_x, tasks)) / 3   # few values: many ties
+        y = x.copy() if rng.random() < 0.1 else rng.integers(0, 4, size=(runs_y, tasks)) / 3
+        assert stats.probability_of_improvement(x, y) == metrics.probability_of_improvement(x, y)
+
+
 def test_probability_of_improvement_on_synthetic_scores():
     # Task 1: x = [1, 2] vs y = [1.5, 0] -> 3 of 4 pairs favour x; task 2: x always better -> 1. Mean 0.875.
     x = np.array([[1.0, 5.0], [2.0, 6.0]])

@@ -19,7 +19,9 @@ from dataclasses import dataclass
 from typing import cast
 
 import numpy as np
-from scipy import stats as scipy_stats
+
+# Student t's quantile from scipy.special: importing scipy.stats took ~1 s of each table command.
+from scipy.special import stdtrit
 
 CONFIDENCE = 0.95
 
@@ -54,7 +56,7 @@ def mean_ci(values, confidence: float = CONFIDENCE) -> Estimate:
         return Estimate(math.nan, None, 0)
     if n == 1:
         return Estimate(float(values[0]), None, 1)
-    quantile = scipy_stats.t.ppf(0.5 + confidence / 2, df=n - 1)
+    quantile = stdtrit(n - 1, 0.5 + confidence / 2)
     return Estimate(float(values.mean()), float(quantile * values.std(ddof=1) / math.sqrt(n)), n)
 
 
@@ -120,14 +122,23 @@ def aggregate_metrics(normalised: dict[str, np.ndarray], reps: int = 2000,
                     for i, name in enumerate(AGGREGATE_NAMES)} for agent in normalised}
 
 
+def probability_of_improvement(scores_x: np.ndarray, scores_y: np.ndarray) -> float:
+    """P(X > Y) + P(X = Y) / 2 over the runs of each task, averaged over tasks; (runs x tasks) matrices in.
+
+    rliable's metric, whose Mann-Whitney U is this count of pairs: counted
+    here at once, as scipy's U took ~3 ms a task in every bootstrap resample.
+    """
+    pairs = scores_x[:, None, :] - scores_y[None, :, :]
+    u = (pairs > 0).sum(axis=(0, 1)) + 0.5 * (pairs == 0).sum(axis=(0, 1))
+    return float(np.mean(u / (scores_x.shape[0] * scores_y.shape[0])))
+
+
 def improvement_probabilities(pairs: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]], reps: int = 2000,
                               seed: int = 0) -> dict[tuple[str, str], tuple[float, float, float]]:
     """P(X > Y) averaged over tasks (Mann-Whitney U per task), with its interval, for each pair (X, Y)."""
-    from rliable import metrics
-
     names = list(pairs)
     keyed = {str(i): pairs[pair] for i, pair in enumerate(names)}
-    points, intervals = _interval_estimates(keyed, metrics.probability_of_improvement, reps, seed)
+    points, intervals = _interval_estimates(keyed, probability_of_improvement, reps, seed)
     # the point and the interval's two bounds
     return {pair: cast(tuple[float, float, float],
                        (float(points[str(i)]), *(float(bound) for bound in np.ravel(intervals[str(i)]))))
