@@ -279,7 +279,7 @@ def test_improvement_adds_the_probability_of_any_two_labels_and_refuses_an_unkno
     assert "'td4' names no configuration" in capsys.readouterr().err
 
 
-def test_the_probability_of_improvement_is_rliables_to_the_last_bit():
+def test_the_probability_of_improvement_and_the_iqm_are_rliables_to_the_last_bit():
     from rliable import metrics
 
     rng = np.random.default_rng(0)
@@ -288,6 +288,7 @@ def test_the_probability_of_improvement_is_rliables_to_the_last_bit():
         x = rng.integers(0, 4, size=(runs_x, tasks)) / 3   # few values: many ties
         y = x.copy() if rng.random() < 0.1 else rng.integers(0, 4, size=(runs_y, tasks)) / 3
         assert stats.probability_of_improvement(x, y) == metrics.probability_of_improvement(x, y)
+        assert stats.interquartile_mean(x) == metrics.aggregate_iqm(x)
 
 
 def test_probability_of_improvement_on_synthetic_scores():

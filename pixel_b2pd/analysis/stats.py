@@ -104,6 +104,17 @@ def _interval_estimates(score_dict: dict, func, reps: int, seed: int):
 AGGREGATE_NAMES = ("IQM", "Mean", "Optimality gap")
 
 
+def interquartile_mean(scores: np.ndarray) -> float:
+    """The mean of the middle half of every run's score on every task, pooled (rliable's IQM).
+
+    scipy's 25% trimmed mean, which rliable calls, without its per-call
+    argument handling: ~0.6 ms of each of thousands of bootstrap resamples.
+    """
+    pooled = np.ravel(scores)
+    cut = int(0.25 * pooled.size)
+    return float(np.mean(np.partition(pooled, (cut, pooled.size - cut - 1))[cut:pooled.size - cut]))
+
+
 def aggregate_metrics(normalised: dict[str, np.ndarray], reps: int = 2000,
                       seed: int = 0) -> dict[str, dict[str, tuple[float, float, float]]]:
     """IQM, mean and optimality gap (gamma = 1) per agent, each as (point, low, high).
@@ -114,7 +125,7 @@ def aggregate_metrics(normalised: dict[str, np.ndarray], reps: int = 2000,
     from rliable import metrics
 
     def aggregates(scores: np.ndarray) -> np.ndarray:
-        return np.array([metrics.aggregate_iqm(scores), metrics.aggregate_mean(scores),
+        return np.array([interquartile_mean(scores), metrics.aggregate_mean(scores),
                          metrics.aggregate_optimality_gap(scores, gamma=1.0)])
 
     points, intervals = _interval_estimates(normalised, aggregates, reps, seed)
