@@ -99,7 +99,7 @@ def logged_frames(run_dir: Path) -> dict[str, list[tuple[int, int]]]:
                 try:
                     rows[kind].append((int(float(row["frame"])), int(float(row["episode_length"]))))
                 except (TypeError, ValueError):
-                    continue   # a row the kill cut short; a resume drops it
+                    continue   # a line that is not a row of numbers
     return rows
 
 

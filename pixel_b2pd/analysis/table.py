@@ -8,7 +8,8 @@ of each row in bold, a one-seed cell contending only if every cell has one
 seed (with ``--paired-with LABEL``, each cell is instead the mean difference
 to LABEL's run of the same seed). Below it: IQM, mean and
 optimality gap of normalised scores with stratified-bootstrap 95% intervals,
-and the probability that each ``b2pd_X`` improves on ``X``.
+and the probability that each ``b2pd_X`` improves on ``X`` (and any X on Y
+given by ``--improvement X Y``).
 """
 
 from __future__ import annotations
