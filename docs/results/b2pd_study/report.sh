@@ -90,9 +90,13 @@ stage2_100k() {
     [ -d "$baselines/$task/$agent" ] && runs+=("$baselines/$task/$agent"); done; done
   [ -d "$S" ] && runs+=("$S")
   echo "### Return at 100k steps (the last evaluation), and the IQM and mean over both tasks' runs"
-  # td3_delay1 between TD3 and b2pd_td3: the delay's share, then B2PD's.
-  local improvements=()
+  # td3_delay1 between TD3 and b2pd_td3: the delay's share, then B2PD's; each b2pd agent against each of its
+  # ablations (b2pd_td3 over b2pd_td3_xi0: what the part the ablation removes adds).
+  local improvements=() ablation
   compgen -G "$S/*/td3_delay1" > /dev/null && improvements=(--improvement td3_delay1 td3 --improvement b2pd_td3 td3_delay1)
+  for ablation in $(find "$S" -mindepth 2 -maxdepth 2 -type d -name 'b2pd_*_*' -printf '%f\n' | sort -u); do
+    improvements+=(--improvement "$(cut -d_ -f1-2 <<<"$ablation")" "$ablation")
+  done
   analysis table "${runs[@]}" --labels folder --transpose --last 1 "${improvements[@]}"
   echo "### Mean return over the 11 evaluations from 0 to 100k steps (how early it learns)"
   analysis table "${runs[@]}" --labels folder --transpose --last 11 --no-aggregates
