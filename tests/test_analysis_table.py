@@ -279,6 +279,14 @@ def test_improvement_adds_the_probability_of_any_two_labels_and_refuses_an_unkno
     assert "'td4' names no configuration" in capsys.readouterr().err
 
 
+def test_aggregates_of_agents_that_share_no_task_say_so(tmp_path):
+    make_run(tmp_path, "walker_walk", "drqv2", 1, [10.0])
+    make_run(tmp_path, "cheetah_run", "b2pd_drqv2", 1, [20.0])
+    text = table.aggregates_section(find_runs([tmp_path]), last=1, reps=50, improvements=[("b2pd_drqv2", "drqv2")])
+    assert text.startswith("Aggregates: no task has runs of every agent.")
+    assert "P(" not in text
+
+
 def test_the_probability_of_improvement_and_the_iqm_are_rliables_to_the_last_bit():
     from rliable import metrics
 

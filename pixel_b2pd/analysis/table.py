@@ -177,6 +177,8 @@ def aggregate_inputs(runset: RunSet, last: int = LAST_EVALUATIONS,
     left_out = [row for row in runset.rows if row not in tasks]
     if left_out:
         notes.append(f"Left out of the aggregates (not every agent has runs): {', '.join(left_out)}")
+    if not tasks:
+        return AggregateInputs(tasks, {}, {}, notes)
     ranges = {}
     for row in tasks:
         runs = [run for label in labels for run in runset.cell(row, label)]
@@ -185,8 +187,6 @@ def aggregate_inputs(runset: RunSet, last: int = LAST_EVALUATIONS,
     normalised = {}
     for label in labels:
         cells = [runset.cell(row, label) for row in tasks]
-        if not cells:
-            continue
         count = min(len(cell) for cell in cells)
         if any(len(cell) > count for cell in cells):
             notes.append(f"{label}: {count} seed(s) per task used (its lowest seeds), as some tasks have fewer")
@@ -229,7 +229,7 @@ def aggregates_section(runset: RunSet, last: int = LAST_EVALUATIONS, reps: int =
         f"Aggregates over {len(inputs.tasks)} task(s) of normalised scores, point estimate "
         f"[95% stratified-bootstrap CI, {reps} resamples] (rliable); optimality gap: lower is better.")))
     pairs = b2pd_pairs(list(inputs.normalised))
-    pairs += [pair for pair in improvements if pair not in pairs and all(label in inputs.normalised for label in pair)]
+    pairs += [pair for pair in improvements if pair not in pairs]
     if pairs:
         probabilities = improvement_probabilities(
             {pair: (inputs.normalised[pair[0]], inputs.normalised[pair[1]]) for pair in pairs}, reps=reps, seed=seed)
