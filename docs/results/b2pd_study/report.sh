@@ -14,6 +14,8 @@ cd "$here/../../.."
 . "$here/../report_lib.sh"
 # Stage 1's diagnostics columns, in its tables' order.
 toy_diagnostics=alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_beats_mode_frac,anchor_positive_frac
+# Stage 2's (both step budgets), in its tables' order.
+state_diagnostics=alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_positive_frac,anchor_beats_mode_frac
 
 # The table of where each configuration's recorded episodes end, at the CHECKPOINTS given.
 endings() { analysis toy-heatmap "$S" --labels folder --checkpoints "$1" --endings-only; }
@@ -78,7 +80,7 @@ stage2() {
   for task in hopper inverted_double_pendulum; do
     echo "### $task: diagnostics, averaged over the updates between 45k and 50k steps"
     analysis table "$S/$task" --labels folder --last 1 --decimals 2 \
-        --column alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_positive_frac,anchor_beats_mode_frac
+        --column "$state_diagnostics"
   done
   figure curves "$S" --labels folder --out "$here/figures"
   figure b2pd-diagnostics "$S/hopper" "$S/inverted_double_pendulum" --labels folder --out "$here/figures"
@@ -100,6 +102,10 @@ stage2_100k() {
   analysis table "${runs[@]}" --labels folder --transpose --last 1 "${improvements[@]}"
   echo "### Mean return over the 11 evaluations from 0 to 100k steps (how early it learns)"
   analysis table "${runs[@]}" --labels folder --transpose --last 11 --no-aggregates
+  # The protocol scores the last evaluation alone; hopper's return moves by hundreds between evaluations, so
+  # the same table over the last three says which conclusions one evaluation's luck could have made.
+  echo "### Mean return over the last 3 evaluations (80k, 90k and 100k steps), and its IQM and mean"
+  analysis table "${runs[@]}" --labels folder --transpose --last 3 "${improvements[@]}"
   # Runs of one seed share their first steps whatever the agent: each b2pd agent and each of its ablations
   # (stage2_100k/<task>/<agent>_<ablation>, td3_delay1 with TD3's) against its backbone, seed by seed.
   local backbone
@@ -120,7 +126,7 @@ stage2_100k() {
     mapfile -t task_runs < <(printf '%s\n' "${runs[@]}" | grep "/$task/"; [ -d "$S/$task" ] && echo "$S/$task")
     echo "### $task: diagnostics, averaged over the updates between 95k and 100k steps"
     analysis table "${task_runs[@]}" --labels folder --last 1 --decimals 2 \
-        --column alpha,actor_std,critic_q1,prior_kl,candidate_action_std,candidate_q_std,anchor_positive_frac,anchor_beats_mode_frac
+        --column "$state_diagnostics"
     figure b2pd-diagnostics "${task_runs[@]}" --labels folder --out "$here/figures/100k"
   done
   figure curves "${runs[@]}" --labels folder --out "$here/figures/100k"
