@@ -102,10 +102,14 @@ stage2_100k() {
   analysis table "${runs[@]}" --labels folder --transpose --last 1 "${improvements[@]}"
   echo "### Mean return over the 11 evaluations from 0 to 100k steps (how early it learns)"
   analysis table "${runs[@]}" --labels folder --transpose --last 11 --no-aggregates
-  # The protocol scores the last evaluation alone; hopper's return moves by hundreds between evaluations, so
-  # the same table over the last three says which conclusions one evaluation's luck could have made.
-  echo "### Mean return over the last 3 evaluations (80k, 90k and 100k steps), and its IQM and mean"
-  analysis table "${runs[@]}" --labels folder --transpose --last 3 "${improvements[@]}"
+  # This stage scores the last evaluation alone; hopper's return moves by hundreds between evaluations, so the
+  # same table over the last three says which conclusions one evaluation's luck could have made, and over the
+  # last ten (the evaluation protocol's score, the paper's) how the whole of learning ranks them.
+  local last
+  for last in "3 evaluations (80k, 90k and 100k steps)" "10 evaluations (10k to 100k steps: the protocol's score)"; do
+    echo "### Mean return over the last $last, and its IQM and mean"
+    analysis table "${runs[@]}" --labels folder --transpose --last "${last%% *}" "${improvements[@]}"
+  done
   # Runs of one seed share their first steps whatever the agent: each b2pd agent and each of its ablations
   # (stage2_100k/<task>/<agent>_<ablation>, td3_delay1 with TD3's) against its backbone, seed by seed.
   local backbone
