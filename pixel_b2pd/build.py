@@ -7,21 +7,26 @@ with its device, precision, threads and seeds applied. The training loop
 (its lock, snapshots, logger, videos and meta.json: the logger opens the
 CSVs at the frame of the snapshot it resumes, which needs the built agent
 and replay first); the benchmarks use the parts alone.
+:func:`restore_agent` builds a finished (or running) run's agent from its
+directory, for the analyses that look inside a trained agent.
 """
 
 from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from pixel_b2pd import snapshot as snap
 from pixel_b2pd.config import make_agent, native_bf16, resolve_device, resolve_precision
 from pixel_b2pd.envs import make_env, rendering
 from pixel_b2pd.envs.base import Env
+from pixel_b2pd.errors import ConfigError, SnapshotError
 from pixel_b2pd.launch import configure_torch_threads
 from pixel_b2pd.replay import ReplayBuffer
 from pixel_b2pd.utils import set_seed_everywhere
@@ -102,3 +107,60 @@ def build(cfg: DictConfig, *, validated: bool = False) -> RunParts:
     agent = make_agent(cfg, train_env.observation_shape, train_env.action_shape, device)
     replay = make_replay(cfg, train_env.observation_shape, train_env.observation_dtype, train_env.action_shape)
     return RunParts(cfg, device, train_env, eval_env, agent, replay)
+
+
+def run_identity(cfg: DictConfig, env: Env) -> dict:
+    """What a snapshot must share with the run that loads it: task, agent, observations, seed, repeat, shapes."""
+    return {"task": cfg.task.name, "agent": cfg.agent.name, "obs": cfg.obs.type, "seed": int(cfg.seed),
+            "action_repeat": int(cfg.action_repeat), "obs_shape": list(env.observation_shape),
+            "action_shape": list(env.action_shape)}
+
+
+@dataclass
+class RestoredAgent:
+    """A run's agent as its snapshot left it, with the run's configuration and an environment of its task."""
+
+    cfg: DictConfig
+    env: Env
+    agent: ActorCriticAgent
+    payload: dict
+
+    @property
+    def step(self) -> int:
+        """The agent steps the snapshot's run had trained for (an action schedule's clock)."""
+        return int(self.payload["counters"]["global_step"])
+
+    @property
+    def frame(self) -> int:
+        return self.step * int(self.cfg.action_repeat)
+
+
+def restore_agent(run_dir: Path, device: str = "cpu", env_seed: int | None = None) -> RestoredAgent:
+    """The agent of ``run_dir``'s snapshot, built on ``device`` from its config.yaml in the run's precision.
+
+    The environment is seeded with ``env_seed`` (default: the run's seed).
+    Raises :class:`ConfigError` for a folder without the config.yaml train.py
+    writes, :class:`SnapshotError` for a snapshot that is missing, unreadable,
+    another configuration's, or whose networks do not fit the agent.
+    """
+    config_path = run_dir / "config.yaml"
+    if not config_path.exists():
+        raise ConfigError(f"{run_dir} has no config.yaml, so it is not a run directory that train.py wrote (or its "
+                          "run stopped before writing one). Point at a run directory: the folder of a run's "
+                          "eval.csv and snapshot.pt.")
+    if not (run_dir / snap.SNAPSHOT_NAME).exists():
+        raise SnapshotError(f"{run_dir} has no {snap.SNAPSHOT_NAME}, so there is no trained agent to restore: the "
+                            "run stopped before its first snapshot (one is written at the first episode end past "
+                            "every snapshot_every_frames, and when the run finishes). Resume it with resume=auto "
+                            "and let it reach one.")
+    cfg = cast(DictConfig, OmegaConf.load(config_path))   # a mapping
+    payload = snap.load(run_dir / snap.SNAPSHOT_NAME)
+    env = make_run_env(cfg, cfg.seed if env_seed is None else env_seed)
+    try:
+        snap.check_compatible(payload, run_identity(cfg, env), run_dir)
+        agent = make_agent(cfg, env.observation_shape, env.action_shape, resolve_device(device))
+        snap.restore_agent_state(agent, payload, run_dir)
+    except BaseException:
+        env.close()
+        raise
+    return RestoredAgent(cfg, env, agent, payload)

@@ -33,7 +33,8 @@ LOG_NAMES = ("train.csv", "eval.csv")
 REQUIRED = ("identity", "counters", "agent", "replay", "rng", "config")
 
 __all__ = ["FORMAT_VERSION", "SNAPSHOT_NAME", "SnapshotError", "atomic_save", "load", "claim_run_dir",
-           "check_compatible", "config_changes", "make_run_dir", "rng_state", "set_rng_state", "submitit_job_id"]
+           "check_compatible", "config_changes", "make_run_dir", "restore_agent_state", "rng_state", "set_rng_state",
+           "submitit_job_id"]
 
 
 def atomic_save(payload: dict, path: Path) -> None:
@@ -168,6 +169,18 @@ def check_compatible(payload: dict, identity: dict, run_dir: Path) -> None:
             f"obs={found.get('obs')} seed={found.get('seed')} action_repeat={found.get('action_repeat')}, "
             "or start a new run in another directory."
         )
+
+
+def restore_agent_state(agent, payload: dict, run_dir: Path) -> None:
+    """Load the snapshot's networks and optimisers into ``agent``; a :class:`SnapshotError` if they do not fit it."""
+    try:
+        agent.load_snapshot_state(payload["agent"])
+    except (KeyError, RuntimeError, ValueError) as error:
+        raise SnapshotError(
+            f"The networks in the snapshot of {run_dir} do not fit this agent ({first_line(error)}); it has been "
+            "left as it is. Load it with the agent options it was written with (its config.yaml), or start a new "
+            "run in another directory."
+        ) from None
 
 
 def config_changes(before: dict, after: dict, prefix: str = "") -> list[str]:

@@ -23,7 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 from pixel_b2pd import provenance
 from pixel_b2pd import snapshot as snap
 from pixel_b2pd.agents.base import ActorCriticAgent, Batch
-from pixel_b2pd.build import EVAL_SEED_OFFSET, build
+from pixel_b2pd.build import EVAL_SEED_OFFSET, build, run_identity
 from pixel_b2pd.config import store_options
 from pixel_b2pd.envs import TimeStep
 from pixel_b2pd.envs.base import Env
@@ -239,13 +239,6 @@ class Workspace:
             ) from None
 
     # ------------------------------------------------------------------ snapshots
-    def _identity(self) -> dict:
-        cfg = self.cfg
-        return {"task": cfg.task.name, "agent": cfg.agent.name, "obs": cfg.obs.type, "seed": int(cfg.seed),
-                "action_repeat": int(cfg.action_repeat),
-                "obs_shape": list(self.train_env.observation_shape),
-                "action_shape": list(self.train_env.action_shape)}
-
     def save_snapshot(self) -> bool:
         """Snapshot the run as it is now; if writing fails, warn, keep the previous snapshot and return False."""
         self.nonfinite.check_parameters(self.global_frame, "before a snapshot")
@@ -253,7 +246,7 @@ class Workspace:
             replay_state = self.replay.persist(self.run_dir / "replay")
             payload = {
                 "format": snap.FORMAT_VERSION,
-                "identity": self._identity(),
+                "identity": run_identity(self.cfg, self.train_env),
                 "counters": self.counters.state(self.global_frame),
                 "agent": self.agent.snapshot_state(),
                 "replay": replay_state,
@@ -275,15 +268,8 @@ class Workspace:
         return True
 
     def _load_snapshot(self, payload: dict) -> int:
-        snap.check_compatible(payload, self._identity(), self.run_dir)
-        try:
-            self.agent.load_snapshot_state(payload["agent"])
-        except (KeyError, RuntimeError, ValueError) as error:
-            raise SnapshotError(
-                f"The networks in the snapshot of {self.run_dir} do not fit this agent "
-                f"({first_line(error)}); it has been left as it is. Resume with the agent options it "
-                f"was written with (its config.yaml), or start a new run in another directory."
-            ) from None
+        snap.check_compatible(payload, run_identity(self.cfg, self.train_env), self.run_dir)
+        snap.restore_agent_state(self.agent, payload, self.run_dir)
         try:
             self.replay.restore(self.run_dir / "replay", payload["replay"])
             self.counters = Counters.from_state(payload["counters"])

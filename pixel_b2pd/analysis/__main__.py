@@ -1,4 +1,4 @@
-"""``python -m pixel_b2pd.analysis {table,curves,toy-heatmap,diagnostics,b2pd-diagnostics,runtime,precision} <sweep or run folders>``."""  # noqa: E501 (the --help text)
+"""``python -m pixel_b2pd.analysis {table,curves,toy-heatmap,diagnostics,b2pd-diagnostics,runtime,precision,reevaluate} <sweep or run folders>``."""  # noqa: E501 (the --help text)
 
 from __future__ import annotations
 
@@ -95,6 +95,29 @@ def _precision(args: argparse.Namespace) -> None:
         print(format_report(measure(agent, batch, shift)))
 
 
+def _reevaluate(args: argparse.Namespace) -> None:
+    from pixel_b2pd.analysis.reevaluate import format_report, reevaluate, write_episodes
+
+    runset = find_runs(args.paths, labels=args.labels)
+    results = []
+    for run in sorted(runset.runs, key=lambda r: (r.row, r.label, r.seed)):
+        results.append(reevaluate(run, args.episodes, args.seed, args.device, args.video))
+        print(f"{run.path}: {results[-1].estimate.mean:.{args.decimals}f}", file=sys.stderr, flush=True)
+    if args.csv is not None:
+        write_episodes(results, args.csv)
+    print(format_report(results, runset, args.decimals), end="")
+
+
+def _episodes(text: str) -> int:
+    try:
+        episodes = int(text)
+    except ValueError:
+        episodes = 0
+    if episodes < 1:
+        raise argparse.ArgumentTypeError(f"--episodes {text!r}: expected a whole number of episodes, 1 or more")
+    return episodes
+
+
 def _checkpoints(text: str) -> list[int]:
     try:
         return [int(float(x)) for x in text.split(",")]
@@ -178,6 +201,23 @@ def parser() -> argparse.ArgumentParser:
     precision.add_argument("--shift", type=float, action="append", default=None, metavar="Q",
                            help="add Q to the critics' output biases (repeatable; default: 0)")
     precision.set_defaults(run=_precision)
+
+    reevaluate = commands.add_parser("reevaluate", help="runs' snapshots scored again on episodes of fresh seeds, "
+                                     "beside the return each run logged at the snapshot's frame")
+    reevaluate.add_argument("paths", nargs="+", type=Path, help="sweep folders, runs/ folders or run directories")
+    reevaluate.add_argument("--episodes", type=_episodes, default=20, help="episodes per run (20)")
+    reevaluate.add_argument("--seed", type=int, default=0,
+                            help="another seed gives other episodes; each run's environment is seeded from its own "
+                                 "seed and this one (0)")
+    reevaluate.add_argument("--device", default="cpu", help="where the agents act (cpu)")
+    reevaluate.add_argument("--video", type=Path, default=None, metavar="DIR",
+                            help="also record each run's first episode as DIR/<task>_<agent>_s<seed>_<frame>.mp4")
+    reevaluate.add_argument("--csv", type=Path, default=None, metavar="FILE",
+                            help="also write every episode's return to FILE")
+    reevaluate.add_argument("--labels", choices=LABELS, default="variant",
+                            help="configurations by agent and options (variant) or by the run's parent folder (folder)")
+    reevaluate.add_argument("--decimals", type=int, default=1)
+    reevaluate.set_defaults(run=_reevaluate)
     return main
 
 
@@ -185,8 +225,9 @@ def _user_errors() -> tuple[type[Exception], ...]:
     from pixel_b2pd.analysis.curves import ReferenceError
     from pixel_b2pd.analysis.table import UnknownLabelError
     from pixel_b2pd.analysis.toy_heatmap import NoTrajectoriesError
+    from pixel_b2pd.errors import RunError
 
-    return (NoRunsError, ReferenceError, NoTrajectoriesError, UnknownLabelError)
+    return (NoRunsError, ReferenceError, NoTrajectoriesError, UnknownLabelError, RunError)
 
 
 def main(argv: list[str] | None = None) -> int:

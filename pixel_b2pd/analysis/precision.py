@@ -24,17 +24,12 @@ from __future__ import annotations
 
 import contextlib
 from pathlib import Path
-from typing import cast
 
 import torch
-from omegaconf import DictConfig, OmegaConf
 
-from pixel_b2pd import snapshot
 from pixel_b2pd.agents.b2pd import distillation_weight, min_q_fp32
 from pixel_b2pd.agents.base import Batch
-from pixel_b2pd.config import make_agent
-from pixel_b2pd.envs import make_env
-from pixel_b2pd.envs.base import FrameStack
+from pixel_b2pd.build import make_replay, restore_agent
 from pixel_b2pd.nets import Critic, smallest
 from pixel_b2pd.replay import ReplayBuffer
 from pixel_b2pd.utils import full_precision
@@ -44,20 +39,12 @@ MODES = ("bf16", "bf16 now", "fp32")
 
 def load_run(run_dir: Path):
     """The agent of ``run_dir``'s snapshot (on the CPU) and its replay."""
-    cfg = cast(DictConfig, OmegaConf.load(run_dir / "config.yaml"))   # a mapping
-    env = make_env(cfg.task.suite, cfg.task.name, cfg.obs.type, cfg.seed, cfg.action_repeat, cfg.frame_stack,
-                   cfg.render_size, cfg.max_episode_frames)
-    agent = make_agent(cfg, env.observation_shape, env.action_shape, torch.device("cpu"))
-    payload = snapshot.load(run_dir / "snapshot.pt")
-    agent.load_snapshot_state(payload["agent"])
-    # With frame_stack > 1 the outermost wrapper is the FrameStack, around the env of single frames.
-    frame_shape = cast(FrameStack, env).env.observation_shape if cfg.frame_stack > 1 else env.observation_shape
-    replay = ReplayBuffer(capacity=cfg.replay_capacity, frame_shape=frame_shape, frame_dtype=env.observation_dtype,
-                          frame_stack=cfg.frame_stack, action_shape=env.action_shape, nstep=cfg.nstep,
-                          discount=cfg.discount, seed=cfg.seed)
-    replay.restore(run_dir / "replay", payload["replay"])
+    restored = restore_agent(run_dir)
+    env, cfg = restored.env, restored.cfg
+    replay = make_replay(cfg, env.observation_shape, env.observation_dtype, env.action_shape)
+    replay.restore(run_dir / "replay", restored.payload["replay"])
     env.close()
-    return agent, replay
+    return restored.agent, replay
 
 
 @contextlib.contextmanager

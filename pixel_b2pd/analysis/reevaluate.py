@@ -1,0 +1,148 @@
+"""Runs' snapshots scored again on episodes they have not seen: ``python -m pixel_b2pd.analysis reevaluate``.
+
+A logged evaluation is the mean return of ``num_eval_episodes`` episodes (10
+in the studies), so a run's score at one frame carries those episodes' luck,
+and a jump at a run's last evaluation may be its policy or its episodes. This
+plays each snapshot's policy (its mean action, as evaluation does) for more
+episodes, in an environment seeded apart from the run's training, evaluation
+and trajectory environments, and sets the result beside the evaluation the
+run logged at the snapshot's frame. A finished run's snapshot is its final
+agent; a running or stopped run's is its last snapshot, and its frame says so.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pixel_b2pd.analysis.runs import Run, RunSet
+from pixel_b2pd.analysis.stats import Estimate, mean_ci
+from pixel_b2pd.build import make_run_env, restore_agent
+from pixel_b2pd.envs import rendering
+from pixel_b2pd.evaluation import run_episodes
+from pixel_b2pd.files import atomic_write
+from pixel_b2pd.launch import configure_torch_threads
+from pixel_b2pd.utils import set_seed_everywhere
+from pixel_b2pd.video import VideoRecorder
+
+# Apart from training's seed, evaluation's (+100,000) and the toy trajectories' (+200,000).
+REEVALUATION_SEED_OFFSET = 300_000
+
+
+@dataclass(frozen=True)
+class Reevaluation:
+    """One run's snapshot played for ``len(returns)`` episodes, and what its run logged at that frame."""
+
+    run: Run
+    frame: int
+    returns: tuple[float, ...]
+    logged: float | None   # eval.csv's return at the snapshot's frame; None if it logged none there
+
+    @property
+    def estimate(self) -> Estimate:
+        return mean_ci(self.returns)
+
+
+def environment_seed(run_seed: int, seed: int) -> int:
+    """The re-evaluation environment's seed: a run's own, apart from its others, and one per ``seed``."""
+    return int(np.random.SeedSequence([run_seed + REEVALUATION_SEED_OFFSET, seed]).generate_state(1)[0])
+
+
+def reevaluate(run: Run, episodes: int, seed: int = 0, device: str = "cpu",
+               video_dir: Path | None = None) -> Reevaluation:
+    """Play ``run``'s snapshot for ``episodes`` episodes; ``video_dir`` also records the first one as an mp4."""
+    restored = restore_agent(run.path, device)
+    restored.env.close()   # shaped the agent; the episodes get an environment of their own seed
+    cfg = restored.cfg
+    configure_torch_threads(cfg.torch_threads)
+    env_seed = environment_seed(int(cfg.seed), seed)
+    set_seed_everywhere(env_seed)
+    env = make_run_env(cfg, env_seed)
+    if video_dir is not None and env.requires_gl:
+        rendering.require()
+    video = VideoRecorder(video_dir, size=cfg.video_size) if video_dir is not None else None
+    returns = []
+    try:
+        for episode in range(episodes):
+            totals = run_episodes(restored.agent, env, 1, restored.step, video=video if episode == 0 else None,
+                                  video_name=f"{run.task}_{run.agent}_s{run.seed}_{restored.frame}.mp4")
+            assert totals is not None   # only an interrupted() callback stops episodes early
+            returns.append(totals[0])
+    finally:
+        env.close()
+        if video is not None:
+            video.close()
+    return Reevaluation(run, restored.frame, tuple(returns), _logged_return(run, restored.frame))
+
+
+def _logged_return(run: Run, frame: int) -> float | None:
+    evals = run.logged_evals
+    if "frame" not in evals or "episode_reward" not in evals:
+        return None
+    at_frame = evals.loc[evals["frame"] == frame, "episode_reward"]
+    return float(at_frame.iloc[-1]) if len(at_frame) else None
+
+
+def _number(value: float | None, decimals: int) -> str:
+    return "-" if value is None else f"{value:.{decimals}f}"
+
+
+def _estimate(estimate: Estimate, decimals: int) -> str:
+    if estimate.half_width is None:
+        return _number(estimate.mean, decimals)
+    return f"{estimate.mean:.{decimals}f} ± {estimate.half_width:.{decimals}f}"
+
+
+def format_report(results: list[Reevaluation], runset: RunSet, decimals: int = 1) -> str:
+    """Markdown: a row per run (its re-evaluated mean ± 95% CI over episodes), then one per configuration.
+
+    A configuration's row gives the mean ± 95% CI over its seeds of the logged
+    return and of the re-evaluated mean, and in how many seeds the second is
+    the higher: where a jump in the logged return was the episodes' luck, the
+    re-evaluated mean falls back.
+    """
+    lines = ["| task | configuration | seed | frame | logged | re-evaluated | episodes |",
+             "|---|---|---|---|---|---|---|"]
+    for result in results:
+        run = result.run
+        lines.append(f"| {run.row} | {run.label} | {run.seed} | {result.frame} | {_number(result.logged, decimals)} "
+                     f"| {_estimate(result.estimate, decimals)} | {len(result.returns)} |")
+    lines += ["", "| task | configuration | seeds | logged | re-evaluated | re-evaluated higher |",
+              "|---|---|---|---|---|---|"]
+    cells: dict[tuple[str, str], list[Reevaluation]] = {}
+    for result in results:
+        cells.setdefault((result.run.row, result.run.label), []).append(result)
+    for (row, label), cell in sorted(cells.items()):
+        paired = [(r.estimate.mean, r.logged) for r in cell if r.logged is not None]
+        logged = mean_ci([value for _, value in paired])
+        higher = sum(again > value for again, value in paired)
+        lines.append(f"| {row} | {label} | {len(cell)} | {_estimate(logged, decimals)} "
+                     f"| {_estimate(mean_ci([r.estimate.mean for r in cell]), decimals)} "
+                     f"| {higher}/{len(paired)} |")
+    notes = runset.notes()
+    missing = [r for r in results if r.logged is None]
+    if missing:
+        notes.append(f"{len(missing)} run(s) logged no evaluation at their snapshot's frame (a snapshot between "
+                     "evaluations): their logged column is empty and they are left out of the count of seeds "
+                     "re-evaluated higher.")
+    return "\n".join(lines + ["", *notes]).rstrip("\n") + "\n"
+
+
+def write_episodes(results: list[Reevaluation], path: Path) -> None:
+    """Every episode's return, a row each: run directory, task, configuration, seed, frame, episode, return."""
+    text = io.StringIO()
+    writer = csv.writer(text)
+    writer.writerow(["run", "task", "configuration", "seed", "frame", "episode", "episode_reward"])
+    for result in results:
+        run = result.run
+        writer.writerows([str(run.path), run.row, run.label, run.seed, result.frame, episode, value]
+                         for episode, value in enumerate(result.returns))
+
+    def write(f) -> None:
+        f.write(text.getvalue())
+
+    atomic_write(path, write, mode="w", newline="")
