@@ -124,11 +124,7 @@ class RestoredAgent:
     env: Env
     agent: ActorCriticAgent
     payload: dict
-
-    @property
-    def step(self) -> int:
-        """The agent steps the snapshot's run had trained for (an action schedule's clock)."""
-        return int(self.payload["counters"]["global_step"])
+    step: int   # the agent steps the run had trained for when it wrote the snapshot (an action schedule's clock)
 
     @property
     def frame(self) -> int:
@@ -160,7 +156,12 @@ def restore_agent(run_dir: Path, device: str = "cpu", env_seed: int | None = Non
         snap.check_compatible(payload, run_identity(cfg, env), run_dir)
         agent = make_agent(cfg, env.observation_shape, env.action_shape, resolve_device(device))
         snap.restore_agent_state(agent, payload, run_dir)
+        step = int(payload["counters"]["global_step"])
+    except (KeyError, TypeError, ValueError) as error:
+        env.close()
+        raise SnapshotError(f"The snapshot of {run_dir} is malformed ({type(error).__name__}: {error}); it has been "
+                            "left as it is. Use another copy of it, or train the run again.") from None
     except BaseException:
         env.close()
         raise
-    return RestoredAgent(cfg, env, agent, payload)
+    return RestoredAgent(cfg, env, agent, payload, step)

@@ -12,7 +12,7 @@ from conftest import state_workspace
 from pixel_b2pd.analysis.__main__ import main
 from pixel_b2pd.analysis.reevaluate import environment_seed, reevaluate
 from pixel_b2pd.analysis.runs import find_runs
-from pixel_b2pd.build import EVAL_SEED_OFFSET, make_run_env, restore_agent
+from pixel_b2pd.build import EVAL_SEED_OFFSET, restore_agent
 from pixel_b2pd.evaluation import run_episodes
 
 pytestmark = pytest.mark.slow   # trains a run in-process first
@@ -54,11 +54,9 @@ def test_the_episodes_are_the_snapshots_policy_on_an_environment_of_its_own(toy_
     logged = pd.read_csv(root / "s1" / "eval.csv")
     assert result.logged == pytest.approx(logged["episode_reward"].iloc[-1])
     # The same episodes by hand: the restored agent on an environment seeded as the re-evaluation seeds it.
-    restored = restore_agent(root / "s1")
+    restored = restore_agent(root / "s1", env_seed=environment_seed(1, 7))
+    by_hand = [run_episodes(restored.agent, restored.env, 1, restored.step)[0] for _ in range(3)]
     restored.env.close()
-    env = make_run_env(restored.cfg, environment_seed(1, 7))
-    by_hand = [run_episodes(restored.agent, env, 1, restored.step)[0] for _ in range(3)]
-    env.close()
     assert result.returns == pytest.approx(by_hand)
     assert reevaluate(run, episodes=3, seed=7).returns == result.returns, "a seed gives the same episodes"
     assert reevaluate(run, episodes=3, seed=8).returns != result.returns, "another seed gives others"
@@ -101,6 +99,11 @@ def test_a_run_without_a_snapshot_or_with_a_corrupt_one_is_a_clear_error(toy_run
     torch.save(payload, copy / "snapshot.pt")
     assert main(["reevaluate", str(copy)]) == 2
     assert "belongs to another configuration" in capsys.readouterr().err
+    payload["identity"]["seed"] = 1
+    del payload["counters"]["global_step"]
+    torch.save(payload, copy / "snapshot.pt")
+    assert main(["reevaluate", str(copy)]) == 2
+    assert "is malformed" in capsys.readouterr().err
 
 
 def test_episodes_must_be_a_positive_count(toy_runs, capsys):

@@ -21,7 +21,7 @@ import numpy as np
 
 from pixel_b2pd.analysis.runs import Run, RunSet
 from pixel_b2pd.analysis.stats import Estimate, mean_ci
-from pixel_b2pd.build import make_run_env, restore_agent
+from pixel_b2pd.build import restore_agent
 from pixel_b2pd.envs import rendering
 from pixel_b2pd.evaluation import run_episodes
 from pixel_b2pd.files import atomic_write
@@ -55,18 +55,16 @@ def environment_seed(run_seed: int, seed: int) -> int:
 def reevaluate(run: Run, episodes: int, seed: int = 0, device: str = "cpu",
                video_dir: Path | None = None) -> Reevaluation:
     """Play ``run``'s snapshot for ``episodes`` episodes; ``video_dir`` also records the first one as an mp4."""
-    restored = restore_agent(run.path, device)
-    restored.env.close()   # shaped the agent; the episodes get an environment of their own seed
-    cfg = restored.cfg
-    configure_torch_threads(cfg.torch_threads)
-    env_seed = environment_seed(int(cfg.seed), seed)
+    env_seed = environment_seed(run.seed, seed)
     set_seed_everywhere(env_seed)
-    env = make_run_env(cfg, env_seed)
-    if video_dir is not None and env.requires_gl:
-        rendering.require()
+    restored = restore_agent(run.path, device, env_seed)
+    env, cfg = restored.env, restored.cfg
+    configure_torch_threads(cfg.torch_threads)
     video = VideoRecorder(video_dir, size=cfg.video_size) if video_dir is not None else None
     returns = []
     try:
+        if video is not None and env.requires_gl:
+            rendering.require()
         for episode in range(episodes):
             totals = run_episodes(restored.agent, env, 1, restored.step, video=video if episode == 0 else None,
                                   video_name=f"{run.task}_{run.agent}_s{run.seed}_{restored.frame}.mp4")
