@@ -153,14 +153,14 @@ def restore_agent(run_dir: Path, device: str = "cpu", env_seed: int | None = Non
     payload = snap.load(run_dir / snap.SNAPSHOT_NAME)
     env = make_run_env(cfg, cfg.seed if env_seed is None else env_seed)
     try:
+        try:
+            step = int(payload["counters"]["global_step"])
+        except (KeyError, TypeError, ValueError) as error:
+            raise SnapshotError(f"The snapshot of {run_dir} is malformed ({type(error).__name__}: {error}); it has "
+                                "been left as it is. Use another copy of it, or train the run again.") from None
         snap.check_compatible(payload, run_identity(cfg, env), run_dir)
         agent = make_agent(cfg, env.observation_shape, env.action_shape, resolve_device(device))
         snap.restore_agent_state(agent, payload, run_dir)
-        step = int(payload["counters"]["global_step"])
-    except (KeyError, TypeError, ValueError) as error:
-        env.close()
-        raise SnapshotError(f"The snapshot of {run_dir} is malformed ({type(error).__name__}: {error}); it has been "
-                            "left as it is. Use another copy of it, or train the run again.") from None
     except BaseException:
         env.close()
         raise

@@ -13,7 +13,6 @@ agent; a running or stopped run's is its last snapshot, and its frame says so.
 from __future__ import annotations
 
 import csv
-import io
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -132,15 +131,12 @@ def format_report(results: list[Reevaluation], runset: RunSet, decimals: int = 1
 
 def write_episodes(results: list[Reevaluation], path: Path) -> None:
     """Every episode's return, a row each: run directory, task, configuration, seed, frame, episode, return."""
-    text = io.StringIO()
-    writer = csv.writer(text)
-    writer.writerow(["run", "task", "configuration", "seed", "frame", "episode", "episode_reward"])
-    for result in results:
-        run = result.run
-        writer.writerows([str(run.path), run.row, run.label, run.seed, result.frame, episode, value]
-                         for episode, value in enumerate(result.returns))
-
     def write(f) -> None:
-        f.write(text.getvalue())
+        writer = csv.writer(f)
+        writer.writerow(["run", "task", "configuration", "seed", "frame", "episode", "episode_reward"])
+        for result in results:
+            run = result.run
+            writer.writerows([str(run.path), run.row, run.label, run.seed, result.frame, episode, value]
+                             for episode, value in enumerate(result.returns))
 
     atomic_write(path, write, mode="w", newline="")
