@@ -154,7 +154,7 @@ def restore_agent(run_dir: Path, device: str = "cpu", env_seed: int | None = Non
     env = make_run_env(cfg, cfg.seed if env_seed is None else env_seed)
     try:
         try:
-            step = int(payload["counters"]["global_step"])
+            step = snap.Counters.from_state(payload["counters"]).global_step
         except (KeyError, TypeError, ValueError) as error:
             raise SnapshotError(f"The snapshot of {run_dir} is malformed ({type(error).__name__}: {error}); it has "
                                 "been left as it is. Use another copy of it, or train the run again.") from None

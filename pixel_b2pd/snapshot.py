@@ -16,6 +16,7 @@ import os
 import random
 import re
 import tempfile
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import cast
 
@@ -32,9 +33,30 @@ SNAPSHOT_NAME = "snapshot.pt"
 LOG_NAMES = ("train.csv", "eval.csv")
 REQUIRED = ("identity", "counters", "agent", "replay", "rng", "config")
 
-__all__ = ["FORMAT_VERSION", "SNAPSHOT_NAME", "SnapshotError", "atomic_save", "load", "claim_run_dir",
+__all__ = ["FORMAT_VERSION", "SNAPSHOT_NAME", "Counters", "SnapshotError", "atomic_save", "load", "claim_run_dir",
            "check_compatible", "config_changes", "make_run_dir", "restore_agent_state", "rng_state", "set_rng_state",
            "submitit_job_id"]
+
+
+@dataclass
+class Counters:
+    """How far a run has come; a snapshot saves it as one dict (``state``) and a resume restores it."""
+
+    global_step: int = 0
+    global_episode: int = 0
+    total_time: float = 0.0          # wall-clock seconds of training, summed over resumes
+    next_eval_frame: int = 0         # the evaluation and snapshot schedules, as the next frame each is due
+    next_snapshot_frame: int = 0
+    started_at: str = ""             # the first session's start, which names the run's video folder
+
+    def state(self, frame: int) -> dict:
+        return {"frame": frame, **asdict(self)}
+
+    @classmethod
+    def from_state(cls, state: dict) -> Counters:
+        """From a snapshot's counters (a KeyError or ValueError if they are malformed)."""
+        return cls(int(state["global_step"]), int(state["global_episode"]), float(state["total_time"]),
+                   int(state["next_eval_frame"]), int(state["next_snapshot_frame"]), str(state["started_at"]))
 
 
 def atomic_save(payload: dict, path: Path) -> None:

@@ -11,7 +11,7 @@ import datetime
 import sys
 import time
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import cast
 
@@ -78,7 +78,7 @@ class Workspace:
         self.job_id = snap.submitit_job_id()
         resume_payload, restart_logs = snap.claim_run_dir(self.run_dir, cfg.resume, self.job_id)
 
-        self.counters = Counters(next_snapshot_frame=cfg.snapshot_every_frames,
+        self.counters = snap.Counters(next_snapshot_frame=cfg.snapshot_every_frames,
                                  started_at=datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
         self.last_snapshot_frame: int | None = None
         self.failed_snapshots, self.snapshot_failure = 0, ""   # this session's failed snapshot writes, the last's cause
@@ -272,7 +272,7 @@ class Workspace:
         snap.restore_agent_state(self.agent, payload, self.run_dir)
         try:
             self.replay.restore(self.run_dir / "replay", payload["replay"])
-            self.counters = Counters.from_state(payload["counters"])
+            self.counters = snap.Counters.from_state(payload["counters"])
             snap.set_rng_state(payload["rng"])
         except SnapshotError:
             raise
@@ -475,27 +475,6 @@ def run(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) -> i
               "was changed that a later start or resume needs.", file=sys.stderr, flush=True)
         return INTERRUPTED_EXIT_CODE
     return 0
-
-
-@dataclass
-class Counters:
-    """How far a run has come; a snapshot saves it as one dict (``state``) and a resume restores it."""
-
-    global_step: int = 0
-    global_episode: int = 0
-    total_time: float = 0.0          # wall-clock seconds of training, summed over resumes
-    next_eval_frame: int = 0         # the evaluation and snapshot schedules, as the next frame each is due
-    next_snapshot_frame: int = 0
-    started_at: str = ""             # the first session's start, which names the run's video folder
-
-    def state(self, frame: int) -> dict:
-        return {"frame": frame, **asdict(self)}
-
-    @classmethod
-    def from_state(cls, state: dict) -> Counters:
-        """From a snapshot's counters (a KeyError or ValueError if they are malformed)."""
-        return cls(int(state["global_step"]), int(state["global_episode"]), float(state["total_time"]),
-                   int(state["next_eval_frame"]), int(state["next_snapshot_frame"]), str(state["started_at"]))
 
 
 @dataclass

@@ -254,7 +254,7 @@ def test_the_refusal_of_a_foreign_pickle_never_advises_weights_only_false(tmp_pa
 
 
 def test_the_counters_round_trip_with_the_keys_of_format_3():
-    from pixel_b2pd.trainer import Counters
+    from pixel_b2pd.snapshot import Counters
 
     counters = Counters(global_step=30, global_episode=2, total_time=1.5, next_eval_frame=60, next_snapshot_frame=90,
                         started_at="20261215-101500")
