@@ -10,7 +10,7 @@ import torch
 
 from conftest import state_workspace
 from pixel_b2pd.analysis.__main__ import main
-from pixel_b2pd.analysis.reevaluate import environment_seed, reevaluate
+from pixel_b2pd.analysis.reevaluate import Reevaluation, environment_seed, format_report, reevaluate
 from pixel_b2pd.analysis.runs import find_runs
 from pixel_b2pd.build import EVAL_SEED_OFFSET, restore_agent
 from pixel_b2pd.evaluation import run_episodes
@@ -71,8 +71,12 @@ def test_cli_prints_each_run_and_each_configuration_and_writes_every_episode(toy
                  "--video", str(tmp_path / "video")]) == 0
     out = capsys.readouterr().out
     rows = [line.split(" | ") for line in out.splitlines() if line.startswith("| toy | sac | ")]
-    assert [row[2] for row in rows if len(rows[0]) == len(row)] == ["1", "2"], "a row per run, by seed"
-    assert rows[-1][2:3] == ["2"] and len(rows[-1]) == len(rows[0]) - 1, "then the configuration's, of two seeds"
+    assert [row[2] for row in rows[:2]] == ["1", "2"], "a row per run, by seed"
+    assert all(row[3] == "150" and row[4].endswith("(n=1)") and row[5].endswith("(n=2) |") for row in rows[:2]), \
+        "its frame, the logged return and the mean over the two episodes"
+    assert len(rows) == 3 and rows[2][2].endswith("(n=2)") and rows[2][3].endswith("(n=2)"), \
+        "then the configuration's, over its two seeds"
+    assert rows[2][4] in ("0/2 |", "1/2 |", "2/2 |")
     with open(tmp_path / "episodes.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert [(r["seed"], r["episode"]) for r in rows] == [("1", "0"), ("1", "1"), ("2", "0"), ("2", "1")]
@@ -80,6 +84,20 @@ def test_cli_prints_each_run_and_each_configuration_and_writes_every_episode(toy
     videos = sorted(p.name for p in (tmp_path / "video").glob("*.mp4"))
     assert videos == ["toy_sac_s1_150.mp4", "toy_sac_s2_150.mp4"]
     assert iio.imread(tmp_path / "video" / videos[0]).shape[0] == 51, "the first episode: a reset and 50 steps"
+
+
+def test_report_tables_in_markdown_and_latex_and_a_run_that_logged_nothing_at_its_frame(toy_runs):
+    runset = find_runs([toy_runs[0]])
+    first, second = sorted(runset.runs, key=lambda r: r.seed)
+    results = [Reevaluation(first, 150, (10.0, 20.0, 30.0), 12.0), Reevaluation(second, 140, (40.0,), None)]
+    text = format_report(results, runset)
+    assert "| toy | sac | 1 | 150 | 12.0 (n=1) | 20.0 ± 24.8 (n=3) |" in text
+    assert "| toy | sac | 2 | 140 | missing | 40.0 (n=1) |" in text
+    assert "| toy | sac | 12.0 (n=1) | 30.0 ± 127.1 (n=2) | 1/1 |" in text, "a run logging none is unpaired"
+    assert "1 run(s) logged no evaluation at their snapshot's frame" in text
+    latex = format_report(results, runset, latex=True)
+    assert latex.count(r"\begin{tabular}") == 2 and r"20.0$\pm$24.8" in latex and "| toy |" not in latex
+    assert "% 1 run(s) logged no evaluation" in latex, "prose as LaTeX comments, so that the output pastes as it is"
 
 
 def test_a_run_without_a_snapshot_or_with_a_corrupt_one_is_a_clear_error(toy_runs, tmp_path, capsys):

@@ -105,7 +105,7 @@ def _reevaluate(args: argparse.Namespace) -> None:
         print(f"{run.path}: {results[-1].estimate.mean:.{args.decimals}f}", file=sys.stderr, flush=True)
     if args.csv is not None:
         write_episodes(results, args.csv)
-    print(format_report(results, runset, args.decimals), end="")
+    print(format_report(results, runset, args.decimals, args.latex), end="")
 
 
 def _episodes(text: str) -> int:
@@ -216,6 +216,7 @@ def parser() -> argparse.ArgumentParser:
                             help="also write every episode's return to FILE")
     reevaluate.add_argument("--labels", choices=LABELS, default="variant",
                             help="configurations by agent and options (variant) or by the run's parent folder (folder)")
+    reevaluate.add_argument("--latex", action="store_true", help="LaTeX (booktabs) instead of Markdown")
     reevaluate.add_argument("--decimals", type=int, default=1)
     reevaluate.set_defaults(run=_reevaluate)
     return main

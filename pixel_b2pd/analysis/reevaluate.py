@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pixel_b2pd.analysis.render import format_estimate, note, render
 from pixel_b2pd.analysis.runs import Run, RunSet
 from pixel_b2pd.analysis.stats import Estimate, mean_ci
 from pixel_b2pd.build import restore_agent
@@ -84,49 +85,41 @@ def _logged_return(run: Run, frame: int) -> float | None:
     return float(at_frame.iloc[-1]) if len(at_frame) else None
 
 
-def _number(value: float | None, decimals: int) -> str:
-    return "-" if value is None else f"{value:.{decimals}f}"
-
-
-def _estimate(estimate: Estimate, decimals: int) -> str:
-    if estimate.half_width is None:
-        return _number(estimate.mean, decimals)
-    return f"{estimate.mean:.{decimals}f} ± {estimate.half_width:.{decimals}f}"
-
-
-def format_report(results: list[Reevaluation], runset: RunSet, decimals: int = 1) -> str:
-    """Markdown: a row per run (its re-evaluated mean ± 95% CI over episodes), then one per configuration.
+def format_report(results: list[Reevaluation], runset: RunSet, decimals: int = 1, latex: bool = False) -> str:
+    """A table with a row per run (its re-evaluated mean ± 95% CI over episodes), then one per configuration.
 
     A configuration's row gives the mean ± 95% CI over its seeds of the logged
     return and of the re-evaluated mean, and in how many seeds the second is
     the higher: where a jump in the logged return was the episodes' luck, the
-    re-evaluated mean falls back.
+    re-evaluated mean falls back. Markdown, or LaTeX with ``latex``.
     """
-    lines = ["| task | configuration | seed | frame | logged | re-evaluated | episodes |",
-             "|---|---|---|---|---|---|---|"]
-    for result in results:
-        run = result.run
-        lines.append(f"| {run.row} | {run.label} | {run.seed} | {result.frame} | {_number(result.logged, decimals)} "
-                     f"| {_estimate(result.estimate, decimals)} | {len(result.returns)} |")
-    lines += ["", "| task | configuration | seeds | logged | re-evaluated | re-evaluated higher |",
-              "|---|---|---|---|---|---|"]
+    per_run = []
     cells: dict[tuple[str, str], list[Reevaluation]] = {}
     for result in results:
-        cells.setdefault((result.run.row, result.run.label), []).append(result)
+        run = result.run
+        logged = None if result.logged is None else Estimate(result.logged, None, 1)
+        per_run.append([run.row, run.label, str(run.seed), str(result.frame),
+                        format_estimate(logged, decimals, latex), format_estimate(result.estimate, decimals, latex)])
+        cells.setdefault((run.row, run.label), []).append(result)
+    per_configuration = []
     for (row, label), cell in sorted(cells.items()):
         paired = [(r.estimate.mean, r.logged) for r in cell if r.logged is not None]
-        logged = mean_ci([value for _, value in paired])
         higher = sum(again > value for again, value in paired)
-        lines.append(f"| {row} | {label} | {len(cell)} | {_estimate(logged, decimals)} "
-                     f"| {_estimate(mean_ci([r.estimate.mean for r in cell]), decimals)} "
-                     f"| {higher}/{len(paired)} |")
+        per_configuration.append([row, label, format_estimate(mean_ci([value for _, value in paired]), decimals, latex),
+                                  format_estimate(mean_ci([r.estimate.mean for r in cell]), decimals, latex),
+                                  f"{higher}/{len(paired)}"])
+    tables = [render(["task", "configuration", "seed", "frame", "logged", "re-evaluated"], per_run, latex,
+                     caption="Each run: the return it logged at the snapshot's frame, and its snapshot's mean "
+                             "return ± 95% CI over n episodes"),
+              render(["task", "configuration", "logged", "re-evaluated", "re-evaluated higher"], per_configuration,
+                     latex, caption="Each configuration: mean ± 95% CI over n seeds")]
     notes = runset.notes()
     missing = [r for r in results if r.logged is None]
     if missing:
         notes.append(f"{len(missing)} run(s) logged no evaluation at their snapshot's frame (a snapshot between "
-                     "evaluations): their logged column is empty and they are left out of the count of seeds "
+                     "evaluations): their logged column says missing and they are left out of the count of seeds "
                      "re-evaluated higher.")
-    return "\n".join(lines + ["", *notes]).rstrip("\n") + "\n"
+    return "\n\n".join([*tables, *(note(text, latex) for text in notes)]) + "\n"
 
 
 def write_episodes(results: list[Reevaluation], path: Path) -> None:
