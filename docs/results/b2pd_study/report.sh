@@ -86,6 +86,11 @@ stage2() {
   figure b2pd-diagnostics "$S/hopper" "$S/inverted_double_pendulum" --labels folder --out "$here/figures"
 }
 
+# Stage 2_100k's aggregates normalise each task's scores by D4RL's reference returns (a random policy's and an
+# expert SAC policy's; Fu et al. 2020, "D4RL: Datasets for Deep Data-Driven Reinforcement Learning"): fixed, so
+# that a new run moves no other configuration's IQM, where the min-max of the runs moved them all.
+reference_ranges=(--score-range halfcheetah=-280.18,12135 --score-range hopper=-20.27,3234.3)
+
 stage2_100k() {
   local baselines="$here/../baselines/runs" runs=() task agent
   for task in halfcheetah hopper; do for agent in sac b2pd_sac td3 b2pd_td3; do
@@ -99,7 +104,7 @@ stage2_100k() {
   for ablation in $(find "$S" -mindepth 2 -maxdepth 2 -type d -name 'b2pd_*_*' -printf '%f\n' | sort -u); do
     improvements+=(--improvement "$(cut -d_ -f1-2 <<<"$ablation")" "$ablation")
   done
-  analysis table "${runs[@]}" --labels folder --transpose --last 1 "${improvements[@]}"
+  analysis table "${runs[@]}" --labels folder --transpose --last 1 "${reference_ranges[@]}" "${improvements[@]}"
   echo "### Mean return over the 11 evaluations from 0 to 100k steps (how early it learns)"
   analysis table "${runs[@]}" --labels folder --transpose --last 11 --no-aggregates
   # This stage scores the last evaluation alone; hopper's return moves by hundreds between evaluations, so the
@@ -108,7 +113,8 @@ stage2_100k() {
   local last
   for last in "3 evaluations (80k, 90k and 100k steps)" "10 evaluations (10k to 100k steps: the protocol's score)"; do
     echo "### Mean return over the last $last, and its IQM and mean"
-    analysis table "${runs[@]}" --labels folder --transpose --last "${last%% *}" "${improvements[@]}"
+    analysis table "${runs[@]}" --labels folder --transpose --last "${last%% *}" "${reference_ranges[@]}" \
+        "${improvements[@]}"
   done
   # Runs of one seed share their first steps whatever the agent: each b2pd agent and each of its ablations
   # (stage2_100k/<task>/<agent>_<ablation>, td3_delay1 with TD3's) against its backbone, seed by seed.
