@@ -79,7 +79,7 @@ class Workspace:
         resume_payload, restart_logs = snap.claim_run_dir(self.run_dir, cfg.resume, self.job_id)
 
         self.counters = snap.Counters(next_snapshot_frame=cfg.snapshot_every_frames,
-                                 started_at=datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
+                                      started_at=datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
         self.last_snapshot_frame: int | None = None
         self.failed_snapshots, self.snapshot_failure = 0, ""   # this session's failed snapshot writes, the last's cause
         self.last_eval_return: float | None = None

@@ -254,16 +254,14 @@ def test_the_refusal_of_a_foreign_pickle_never_advises_weights_only_false(tmp_pa
 
 
 def test_the_counters_round_trip_with_the_keys_of_format_3():
-    from pixel_b2pd.snapshot import Counters
-
-    counters = Counters(global_step=30, global_episode=2, total_time=1.5, next_eval_frame=60, next_snapshot_frame=90,
-                        started_at="20261215-101500")
+    counters = snap.Counters(global_step=30, global_episode=2, total_time=1.5, next_eval_frame=60,
+                             next_snapshot_frame=90, started_at="20261215-101500")
     state = counters.state(frame=60)
     assert set(state) == {"frame", "global_step", "global_episode", "total_time", "next_eval_frame",
                           "next_snapshot_frame", "started_at"}   # what snapshots of format 3 hold
-    assert Counters.from_state(state) == counters
+    assert snap.Counters.from_state(state) == counters
     with pytest.raises(KeyError):
-        Counters.from_state({k: v for k, v in state.items() if k != "total_time"})
+        snap.Counters.from_state({k: v for k, v in state.items() if k != "total_time"})
 
 
 def test_config_changes_name_each_changed_option_and_those_one_side_did_not_record():
