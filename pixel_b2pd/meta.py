@@ -81,8 +81,11 @@ def _cpu_name() -> str:
 def device_info(device: torch.device) -> dict:
     """The device a run trains on, named as a runtime table needs it: GPU model or CPU model."""
     import torch  # here, not at the top: the analysis commands read meta.json and need no torch
-    info = {"type": device.type, "cpu": _cpu_name(), "cpu_count": len(os.sched_getaffinity(0)),
-            "torch_threads": torch.get_num_threads(), "cuda": torch.version.cuda}
+    # The vector instruction set torch's CPU kernels dispatch to (AVX2, AVX512, ...): a seed's run repeats to the
+    # last digit only on the same one, and a VM's CPU name ("AMD EPYC") does not tell them apart.
+    info = {"type": device.type, "cpu": _cpu_name(), "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+            "cpu_count": len(os.sched_getaffinity(0)), "torch_threads": torch.get_num_threads(),
+            "cuda": torch.version.cuda}
     if device.type == "cuda":
         info["gpu"] = torch.cuda.get_device_name(device)
         info["name"] = info["gpu"]

@@ -4,6 +4,7 @@ import datetime
 import json
 
 import pytest
+import torch
 
 from conftest import TINY, run_train
 from pixel_b2pd.meta import git_state
@@ -22,6 +23,7 @@ def test_meta_json_fields_and_a_resume_appending_a_session(tmp_path):
     assert len(first["git"]["commit"]) == 40 and isinstance(first["git"]["dirty"], bool)
     assert first["packages"]["torch"] and first["packages"]["python"]
     assert first["device"]["type"] == "cpu" and first["device"]["name"].startswith("CPU: ")
+    assert first["device"]["cpu_capability"] == torch.backends.cpu.get_cpu_capability(), "the ISA a seed repeats on"
     assert first["host"]
     started = datetime.datetime.fromisoformat(first["started_at"])
     assert started <= datetime.datetime.fromisoformat(first["ended_at"])
