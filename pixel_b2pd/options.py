@@ -190,6 +190,8 @@ class B2PDOptions:
 
     distill: str = option(REQUIRED, "B2PD's distillation reading (eq. heu; docs/algorithm.md), set per backbone",
                           Choice(DISTILLS))
+    prior: bool = option(True, "train the behaviour prior and select its anchors; false (with eta = 0) leaves "
+                         "SDA's target noise as B2PD's one part, at about the backbone's cost", Flag())
     xi: float = option(0.1, "the weight of the Q-guided prior term (eq. CVAE); 0 = 'w/o AVPD'", Real(min=0))
     kl_weight: float = option(0.5, "the weight of the prior's KL (BCQ's 0.5; the ELBO's 1.0)", Real(min=0))
     kl_reduction: str = option("mean", "how the prior's KL reduces over latent dimensions: sum (the ELBO's) or "

@@ -264,6 +264,11 @@ def _cross_option_problems(values: dict) -> list[str]:
         if values.get("agent", {}).get(name) and _ints(values, "nstep") and values["nstep"] != 1:
             problems.append(f"nstep={values['nstep']} gives the agent n-step transitions, but {why}: use nstep=1 "
                             f"with agent.{name}, or an agent without it.")
+    b2pd = values.get("agent", {}).get("b2pd") or {}
+    if b2pd.get("prior") is False and isinstance(b2pd.get("eta"), (int, float)) and b2pd["eta"] > 0:
+        problems.append(f"agent.b2pd.prior=false trains no prior and so selects no anchors to distil, but "
+                        f"agent.b2pd.eta={b2pd['eta']} asks for a distillation: add agent.b2pd.eta=0 (SDA's "
+                        "target noise alone), or leave agent.b2pd.prior at true.")
     for name, why in (("nnac", "NNAC searches the stored states and actions themselves"),
                       ("alh", "ALH's hypotheses embed the states, actions and rewards themselves")):
         if values.get("agent", {}).get(name) and values.get("obs", {}).get("type") != "state":

@@ -447,6 +447,25 @@ def test_b2pd_td3_at_eta_0_alone_is_td3_at_d_1():
     assert_same_weights(plain, ablated, "actor", "critic", "actor_target", "critic_target")
 
 
+def test_prior_false_is_eta_0_without_the_prior_and_the_anchors():
+    # At eta = 0 the prior reaches neither the actor nor the critic, so skipping it leaves the same update: on
+    # the first one, whose SDA noise is the component's first draw either way, the very same weights.
+    with_prior = build("b2pd_sac", "state", "agent.b2pd.eta=0")
+    without = build("b2pd_sac", "state", "agent.b2pd.eta=0", "agent.b2pd.prior=false")
+    assert_same_weights(with_prior, without, "actor", "critic", "b2pd.prior")
+    initial_prior = {k: v.clone() for k, v in without.b2pd.prior.state_dict().items()}
+    without.b2pd.prior_loss = without.b2pd.select_anchors = lambda *a, **k: pytest.fail("the prior was used")
+    batch = batch_for("state", n=32)
+    for agent in (with_prior, without):
+        torch.manual_seed(5)
+        metrics = agent.update(batch, agent.num_expl_steps + 10)
+    assert_same_weights(with_prior, without, "actor", "critic", "critic_target")
+    assert all(torch.equal(v, initial_prior[k]) for k, v in without.b2pd.prior.state_dict().items())
+    assert metrics["sda_tau"] > 0 and not {"prior_loss", "anchor_positive_frac", "distill_loss"} & set(metrics)
+    with pytest.raises(ValueError, match="set b2pd.eta=0 as well"):
+        make_b2pd(prior=False, eta=0.5)
+
+
 @pytest.mark.parametrize("agent", B2PD_AGENTS)
 def test_update_order_follows_algorithm_1(agent):
     model = build(agent, "state", "agent.actor_update_every=1", "agent.target_update_every=1")

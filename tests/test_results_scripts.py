@@ -56,7 +56,8 @@ def test_update_parts_times_every_part_of_b2pds_update(monkeypatch, capsys):
     update_parts.main("toy")
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| sac") or
             line.startswith("| b2pd")]
-    assert [row.split(" | ")[0] for row in rows] == ["| sac: update", "| b2pd_sac: update", "| b2pd: prior step",
+    assert [row.split(" | ")[0] for row in rows] == ["| sac: update", "| b2pd_sac: update",
+                                                     "| b2pd_sac, SDA alone: update", "| b2pd: prior step",
                                                      "| b2pd: select anchors", "| b2pd: score 2816 rows",
                                                      "| b2pd: decode 2816 rows"]
     assert rows[1].endswith("| 1.00 |")

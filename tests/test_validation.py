@@ -68,6 +68,8 @@ def problems(*overrides: str, base=STATE) -> str:
     (["agent=icm", "obs=state", "nstep=3"], ["nstep=3", "predicts one step", "nstep=1"]),
     (["agent=nnac", "obs=state", "nstep=3"], ["nstep=3", "chain one-step transitions", "nstep=1"]),
     (["agent=nnac", "obs=pixels"], ["NNAC searches the stored states", "obs=state"]),
+    (["agent=b2pd_sac", "agent.b2pd.prior=false"], ["agent.b2pd.prior=false trains no prior",
+                                                      "agent.b2pd.eta=1.0", "add agent.b2pd.eta=0"]),
     (["agent=alh", "obs=pixels"], ["ALH's hypotheses embed", "agent.alh with obs=state"]),
     (["save_video=true", "video_size=33"], ["video_size=33 cannot be encoded", "video_size=34"]),
     (["save_video=true", "video_size=1"], ["video_size=1 cannot be encoded", "video_size=16"]),
@@ -114,6 +116,7 @@ def test_the_readings_of_b2pd_and_the_temperature_are_checked_before_anything_is
         assert text in message, text
     assert "agent.learn_temperature='maybe' is not valid" in problems("agent=b2pd_sac", "agent.learn_temperature=maybe")
     validate(compose_config(*STATE, "agent=b2pd_sac", "agent.b2pd.latent_clip=null", "agent.b2pd.distill=rkl"))
+    validate(compose_config(*STATE, "agent=b2pd_sac", "agent.b2pd.prior=false", "agent.b2pd.eta=0"))
 
 
 def test_an_option_that_no_declaration_has_is_refused_wherever_it_was_added():

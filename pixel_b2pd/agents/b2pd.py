@@ -12,6 +12,9 @@ its update (Algorithm 1: critic -> CVAE -> anchor -> actor -> target EMA):
   overall_eta_weight) and the term added to the actor's loss (eqs. heu,
   overall_actor).
 
+With ``prior=false`` (at eta = 0 only) the last two are skipped and SDA's
+noise is all the component does.
+
 Every network here reads the encoder's features ``f``; they are detached unless
 ``prior_updates_encoder`` is set, so by default the encoder keeps learning from
 the critic alone and B2PD adds no convolution passes. Every comparison between
@@ -178,6 +181,7 @@ class B2PD(Extension):
         hidden_dim: int,
         lr: float,
         distill: str,
+        prior: bool,
         xi: float,
         kl_weight: float,
         kl_reduction: str,
@@ -207,8 +211,14 @@ class B2PD(Extension):
                                      ("policy_action", policy_action, POLICY_ACTIONS)):
             if value not in choices:
                 raise ValueError(f"b2pd.{name} must be one of {', '.join(choices)}; got {value!r}.")
+        if not prior and eta > 0:
+            raise ValueError(f"b2pd.prior=false leaves no anchors to distil, but b2pd.eta is {eta}: set "
+                             "b2pd.eta=0 as well (SDA's target noise alone), or b2pd.prior=true.")
+        # Built even when it is not trained, so that the run draws the same initial weights from the global
+        # generator as with the prior on, and the backbone's random stream starts as eta = 0's does.
         self.prior = BehaviourPrior(repr_dim, action_dim, feature_dim, hidden_dim).to(device)
         self.optimizer = adam(self.prior.parameters(), lr, impl=adam_impl)
+        self.train_prior = prior
         self.xi, self.kl_weight, self.kl_reduction, self.q_normalize = xi, kl_weight, kl_reduction, q_normalize
         self.num_candidates, self.latent_clip = num_candidates, latent_clip
         self.eta, self.zeta_eps, self.zeta_norm, self.policy_action = eta, zeta_eps, zeta_norm, policy_action
@@ -228,11 +238,16 @@ class B2PD(Extension):
         return action, {"sda_tau": 0.0 if tau is None else tau.mean()}
 
     def auxiliary_loss(self, features: torch.Tensor, next_features: torch.Tensor, batch: Batch, critic: Critic,
-                       critic_target: Critic, critic_embedding: torch.Tensor | None) -> tuple[torch.Tensor, Metrics]:
+                       critic_target: Critic, critic_embedding: torch.Tensor | None,
+                       ) -> tuple[torch.Tensor, Metrics] | None:
+        if not self.train_prior:
+            return None
         return self.prior_loss(features, batch.action, critic, critic_embedding)
 
     def actor_loss(self, features: torch.Tensor, actor_step: ActorStep, critic: Critic,
-                   critic_target: Critic) -> tuple[torch.Tensor, Metrics]:
+                   critic_target: Critic) -> tuple[torch.Tensor, Metrics] | None:
+        if not self.train_prior:
+            return None
         anchors = self.select_anchors(features, critic_target)
         loss, metrics = self.distillation_loss(features, anchors.action, actor_step.dist, actor_step.action, critic)
         return loss, {**metrics, **anchors.metrics()}

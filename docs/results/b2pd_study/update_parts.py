@@ -8,7 +8,8 @@ ten calls each, medians. The parts are B2PD's own calls (pixel_b2pd/agents/b2pd.
 * the anchors' selection: decoding H + 1 candidates per state and scoring them with the target critic;
 * that scoring alone (``min_q_fp32`` over (H + 1) * 256 rows) and that decoding alone.
 
-What is left of b2pd_sac's update beyond SAC's and these is the distillation term and the SDA noise.
+What is left of b2pd_sac's update beyond SAC's and these is the distillation term and the SDA noise; the
+update of ``agent.b2pd.eta=0 agent.b2pd.prior=false`` (SDA's noise alone) is timed beside them.
 """
 
 from __future__ import annotations
@@ -30,16 +31,17 @@ from pixel_b2pd.config import install
 BATCH, ROUNDS, CALLS = 256, 7, 10
 
 
-def parts(agent: str, task: str):
+def parts(agent: str, task: str, *overrides: str):
     with initialize_config_dir(str(Path("cfgs").resolve()), version_base="1.3"):
         cfg = compose("config", overrides=[f"task={task}", "obs=state", f"agent={agent}", "precision=fp32",
-                                           "torch_threads=1", f"batch_size={BATCH}"])
+                                           "torch_threads=1", f"batch_size={BATCH}", *overrides])
     return build(cfg)
 
 
 def main(task: str) -> None:
     install()
     b2pd_parts, sac_parts = parts("b2pd_sac", task), parts("sac", task)
+    sda_alone = parts("b2pd_sac", task, "agent.b2pd.eta=0", "agent.b2pd.prior=false").agent
     agent, b2pd = b2pd_parts.agent, b2pd_parts.agent.extensions[0]
     rng = np.random.default_rng(0)
     obs_dim, action_dim = b2pd_parts.train_env.observation_shape[0], agent.action_dim
@@ -59,6 +61,7 @@ def main(task: str) -> None:
 
     calls = {"sac: update": lambda: sac_parts.agent.update(batch, 10_000),
              "b2pd_sac: update": lambda: agent.update(batch, 10_000),
+             "b2pd_sac, SDA alone: update": lambda: sda_alone.update(batch, 10_000),
              "b2pd: prior step": prior_step,
              "b2pd: select anchors": lambda: b2pd.select_anchors(batch.obs, agent.critic_target),
              f"b2pd: score {BATCH * count} rows": lambda: min_q_fp32(agent.critic_target, batch.obs, candidates),
