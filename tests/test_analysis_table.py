@@ -306,3 +306,14 @@ def test_probability_of_improvement_on_synthetic_scores():
     result = stats.improvement_probabilities({("x", "y"): (x, y)}, reps=300, seed=0)
     point, low, high = result["x", "y"]
     assert point == pytest.approx(0.875) and 0.5 <= low <= point <= high <= 1.0
+
+
+def test_an_interval_depends_on_its_own_scores_not_on_what_else_the_table_holds():
+    rng = np.random.default_rng(5)
+    a, b, c = (rng.random((5, 2)) for _ in range(3))
+    alone = stats.aggregate_metrics({"a": a}, reps=200, seed=0)["a"]
+    assert stats.aggregate_metrics({"b": b, "c": c, "a": a}, reps=200, seed=0)["a"] == alone
+    pair = stats.improvement_probabilities({("a", "b"): (a, b)}, reps=200, seed=0)["a", "b"]
+    more = stats.improvement_probabilities({("c", "b"): (c, b), ("a", "c"): (a, c), ("a", "b"): (a, b)},
+                                           reps=200, seed=0)
+    assert more["a", "b"] == pair

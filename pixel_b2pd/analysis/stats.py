@@ -83,22 +83,32 @@ def normalise(scores: np.ndarray | float, low: float, high: float) -> np.ndarray
     return (np.asarray(scores, dtype=float) - low) / (high - low)
 
 
-def _interval_estimates(score_dict: dict, func, reps: int, seed: int):
+def _interval_estimates(score_dict: dict, func, reps: int, seed: int) -> tuple[dict, dict]:
+    """rliable's (point estimates, intervals), each key's resamples drawn from a stream seeded anew.
+
+    Seeded once for all keys, a key's interval would depend on the keys drawn
+    before it: adding a configuration to a table would move every interval
+    after it. Seeded per key, an interval is a function of its own scores.
+    """
     from rliable import library as rly
 
     # rliable's stratified bootstrap draws its resamples from numpy's global generator (np.random.choice),
     # not from the random_state it is given: seeded here, or the same table's CIs change from call to call.
     global_state = np.random.get_state()
-    np.random.seed(seed)
+    points, intervals = {}, {}
     try:
         with warnings.catch_warnings():
             # rliable passes a RandomState to arch, which warns about its future default.
             warnings.simplefilter("ignore", FutureWarning)
-            return rly.get_interval_estimates(score_dict, func, reps=reps,
-                                              confidence_interval_size=CONFIDENCE,
-                                              random_state=np.random.RandomState(seed))
+            for key, scores in score_dict.items():
+                np.random.seed(seed)
+                point, interval = rly.get_interval_estimates({key: scores}, func, reps=reps,
+                                                             confidence_interval_size=CONFIDENCE,
+                                                             random_state=np.random.RandomState(seed))
+                points[key], intervals[key] = point[key], interval[key]
     finally:
         np.random.set_state(global_state)
+    return points, intervals
 
 
 AGGREGATE_NAMES = ("IQM", "Mean", "Optimality gap")
