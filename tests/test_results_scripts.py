@@ -13,6 +13,8 @@ import pytest
 import torch
 
 from conftest import REPO
+from pixel_b2pd.analysis.runs import find_runs
+from synthetic_runs import make_run
 
 RESULTS = REPO / "docs" / "results"
 
@@ -20,6 +22,7 @@ RESULTS = REPO / "docs" / "results"
 def load(path: Path):
     spec = importlib.util.spec_from_file_location(path.stem, path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[path.stem] = module   # a dataclass looks its module up there
     spec.loader.exec_module(module)
     return module
 
@@ -134,3 +137,66 @@ def test_the_pages_tables_are_the_committed_runs(report, monkeypatch, capsys):
     figures = {path: path.stat().st_mtime_ns for path in RESULTS.rglob("*.png")}
     assert update_page.main([report, "--check"]) == 0, capsys.readouterr().err
     assert {path: path.stat().st_mtime_ns for path in figures} == figures   # TABLES_ONLY: no figure remade
+
+
+RANGES = {"halfcheetah": (-280.18, 12135.0), "hopper": (-20.27, 3234.3)}
+SAC_SCORES = {"halfcheetah": [5000.0, 5100.0, 5200.0, 5300.0, 5400.0], "hopper": [800.0, 900.0, 1000.0, 1100.0, 1200.0]}
+
+
+def rule_runs(root: Path, offsets: dict[str, dict[str, float]], seeds: int = 5):
+    """SAC, b2pd_sac at SAC's scores, and each configuration at SAC's plus its offset per task, 11 evaluations
+    each (so every score the rule reads agrees), in folders named as the study's tables label them."""
+    for label, offset in {"sac": {}, "b2pd_sac": {}, **offsets}.items():
+        for task, scores in SAC_SCORES.items():
+            for seed, score in enumerate(scores[:seeds], start=1):
+                make_run(root, task, label, seed, [score + offset.get(task, 0.0)] * 11, suite="gym")
+            (root / task / f"{label}_state").rename(root / task / label)
+    return find_runs([root], labels="folder")
+
+
+def test_choose_default_picks_the_best_qualifying_ablation_and_skips_one_below_sacs_interval(tmp_path):
+    choose = load(RESULTS / "b2pd_study" / "choose_default.py")
+    runset = rule_runs(tmp_path, {"b2pd_sac_eta0": {}, "b2pd_sac_xi0": {"halfcheetah": 2000.0, "hopper": 800.0},
+                                  "b2pd_sac_kl_sg": {"halfcheetah": 11000.0, "hopper": -700.0}})
+    reading = choose.read(runset, 1, RANGES, reps=200)
+    # kl_sg's IQM is the highest, but its hopper mean lies below SAC's interval.
+    assert reading.iqm["b2pd_sac_kl_sg"][0] > reading.iqm["b2pd_sac_xi0"][0] > reading.iqm["b2pd_sac"][0]
+    assert not reading.qualifies["b2pd_sac_kl_sg"] and reading.qualifies["b2pd_sac_xi0"]
+    assert reading.default_above["b2pd_sac_xi0"][2] < 0.5 and reading.choice == "b2pd_sac_xi0"
+    text = choose.report(runset, RANGES, reps=200)
+    assert "Decided: b2pd_sac_xi0 (xi = 0)." in text and "The last 3 and the last 10 evaluations agree." in text
+
+
+def test_choose_default_keeps_the_default_when_the_probability_does_not_exclude_one_half(tmp_path):
+    choose = load(RESULTS / "b2pd_study" / "choose_default.py")
+    runset = rule_runs(tmp_path, {"b2pd_sac_eta0": {}, "b2pd_sac_kl_sg": {},
+                                  "b2pd_sac_xi0": {"halfcheetah": 60.0, "hopper": 60.0}})
+    reading = choose.read(runset, 1, RANGES, reps=200)
+    assert reading.best == "b2pd_sac_xi0" and reading.default_above["b2pd_sac_xi0"][2] >= 0.5
+    assert reading.choice == "b2pd_sac"
+
+
+def test_choose_default_takes_prior_false_with_eta_0_unless_eta_0_beats_it(tmp_path):
+    choose = load(RESULTS / "b2pd_study" / "choose_default.py")
+    ahead = {"halfcheetah": 2000.0, "hopper": 800.0}
+    runset = rule_runs(tmp_path / "level", {"b2pd_sac_eta0": ahead, "b2pd_sac_xi0": {}, "b2pd_sac_kl_sg": {},
+                                            "b2pd_sac_sda": ahead})
+    assert choose.read(runset, 1, RANGES, reps=200).choice == "b2pd_sac_sda"
+    runset = rule_runs(tmp_path / "behind", {"b2pd_sac_eta0": ahead, "b2pd_sac_xi0": {}, "b2pd_sac_kl_sg": {},
+                                             "b2pd_sac_sda": {"hopper": -500.0}})
+    reading = choose.read(runset, 1, RANGES, reps=200)
+    assert reading.eta_zero_above_without_prior[1] > 0.5 and reading.choice == "b2pd_sac_eta0"
+
+
+def test_choose_default_waits_for_every_seed_and_names_what_is_missing(tmp_path, capsys):
+    choose = load(RESULTS / "b2pd_study" / "choose_default.py")
+    rule_runs(tmp_path, {"b2pd_sac_eta0": {"halfcheetah": 2000.0, "hopper": 800.0}}, seeds=4)
+    assert choose.main([str(tmp_path), "--reps", "200"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("| b2pd_sac_eta0 | 4, 4 |") == 3
+    assert ("Not decided: the rule waits for sac on halfcheetah (4 of 5)" in out
+            and "b2pd_sac_xi0 on hopper (0 of 5)" in out and "b2pd_sac_sda on hopper (0 of 5)" in out)
+    assert "it would pick b2pd_sac_sda (eta = 0 and prior=false)." in out
+    assert out.count("the prior's clause untested: b2pd_sac_sda has not run on both tasks") == 3
+    assert choose.main([str(tmp_path / "hopper" / "sac"), "--reps", "200"]) == 2
+    assert "give runs of both" in capsys.readouterr().err

@@ -9,7 +9,8 @@ from pathlib import Path
 from pixel_b2pd.analysis.runs import LABELS, NoRunsError, find_runs
 
 
-def _score_range(text: str) -> tuple[str, tuple[float, float]]:
+def score_range_argument(text: str) -> tuple[str, tuple[float, float]]:
+    """``TASK=LOW,HIGH`` (``--score-range``) as (task, (low, high)), for argparse."""
     try:
         task, bounds = text.split("=", 1)
         low, high = (float(x) for x in bounds.split(","))
@@ -148,7 +149,7 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("--no-aggregates", action="store_true", help="only the per-task table")
     table.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the aggregates (2000)")
     table.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
-    table.add_argument("--score-range", type=_score_range, action="append", default=[], metavar="TASK=LOW,HIGH",
+    table.add_argument("--score-range", type=score_range_argument, action="append", default=[], metavar="TASK=LOW,HIGH",
                        help="normalise TASK's scores with this range in the aggregates (repeatable)")
     table.add_argument("--improvement", nargs=2, action="append", default=[], metavar=("X", "Y"),
                        help="also the probability of improvement P(X > Y) of two labels (repeatable; each b2pd_X "

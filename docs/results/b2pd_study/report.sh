@@ -116,6 +116,8 @@ stage2_100k() {
     analysis table "${runs[@]}" --labels folder --transpose --last "${last%% *}" "${reference_ranges[@]}" \
         "${improvements[@]}"
   done
+  echo "### How the rule for b2pd_sac's default reads the runs so far"
+  python "$here/choose_default.py" "${runs[@]}" "${reference_ranges[@]}"
   # Runs of one seed share their first steps whatever the agent: each b2pd agent and each of its ablations
   # (stage2_100k/<task>/<agent>_<ablation>, td3_delay1 with TD3's) against its backbone, seed by seed.
   local backbone
