@@ -130,10 +130,10 @@ def report(runset: RunSet, score_ranges: dict[str, tuple[float, float]], reps: i
         parts.append(render(["configuration", "seeds per task", *(f"{task} mean" for task in TASKS),
                              "inside or above SAC's CI on both", "IQM", f"P({DEFAULT} > it)"], body, False, caption=(
             f"Scored by {score}; SAC's 95% CI starts at {lows}. The rule picks: {named(reading.choice)}"
-            + (prior_clause(reading) if reading.best == ETA_ZERO else "") + ".")))
+            + (prior_clause(reading) if reading.choice in (ETA_ZERO, WITHOUT_PRIOR) else "") + ".")))
     choices = {reading.last: reading.choice for reading in readings}
     waiting = missing_seeds(runset)
-    if readings[0].best == ETA_ZERO:   # the prior's clause reads b2pd_sac_sda's runs
+    if readings[0].choice in (ETA_ZERO, WITHOUT_PRIOR):   # the prior's clause reads b2pd_sac_sda's runs
         waiting += [f"{WITHOUT_PRIOR} on {task} ({len(runset.cell(task, WITHOUT_PRIOR))} of {SEEDS})" for task in TASKS
                     if len(runset.cell(task, WITHOUT_PRIOR)) < SEEDS]
     verdict = (f"Not decided: the rule waits for {', '.join(waiting)}; by the runs so far it would pick "
