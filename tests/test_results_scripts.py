@@ -191,12 +191,15 @@ def test_choose_default_takes_prior_false_with_eta_0_unless_eta_0_beats_it(tmp_p
 def test_choose_default_waits_for_every_seed_and_names_what_is_missing(tmp_path, capsys):
     choose = load(RESULTS / "b2pd_study" / "choose_default.py")
     rule_runs(tmp_path, {"b2pd_sac_eta0": {"halfcheetah": 2000.0, "hopper": 800.0}}, seeds=4)
-    assert choose.main([str(tmp_path), "--reps", "200"]) == 0
+    ranges = [f"--score-range={task}={low},{high}" for task, (low, high) in RANGES.items()]
+    assert choose.main([str(tmp_path), "--reps", "200", ranges[0]]) == 2
+    assert "give --score-range for hopper" in capsys.readouterr().err
+    assert choose.main([str(tmp_path), "--reps", "200", *ranges]) == 0
     out = capsys.readouterr().out
     assert out.count("| b2pd_sac_eta0 | 4, 4 |") == 3
     assert ("Not decided: the rule waits for sac on halfcheetah (4 of 5)" in out
             and "b2pd_sac_xi0 on hopper (0 of 5)" in out and "b2pd_sac_sda on hopper (0 of 5)" in out)
     assert "it would pick b2pd_sac_sda (eta = 0 and prior=false)." in out
     assert out.count("the prior's clause untested: b2pd_sac_sda has not run on both tasks") == 3
-    assert choose.main([str(tmp_path / "hopper" / "sac"), "--reps", "200"]) == 2
+    assert choose.main([str(tmp_path / "hopper" / "sac"), "--reps", "200", *ranges]) == 2
     assert "give runs of both" in capsys.readouterr().err

@@ -1,9 +1,10 @@
 """Applies the rule the study page fixed for choosing b2pd_sac's default to the 100k runs given, and says
 what it picks, or what it still waits for.
 
-Usage: ``python docs/results/b2pd_study/choose_default.py RUN_FOLDERS... [--score-range TASK=LOW,HIGH ...]``
-(runs labelled by their folder, as the study's tables label them; ``report.sh 2_100k`` passes its runs and
-score ranges, and the page shows the output under "How the rule reads the runs so far").
+Usage: ``python docs/results/b2pd_study/choose_default.py RUN_FOLDERS... --score-range TASK=LOW,HIGH ...``
+(one range for each task, required; runs labelled by their folder, as the study's tables label them;
+``report.sh 2_100k`` passes its runs and score ranges, and the page shows the output under "How the rule for
+b2pd_sac's default reads the runs so far").
 
 The rule (the study page, stage 2 at 100k): once each ablation has ``SEEDS`` seeds on each task, the
 default becomes the configuration with the highest IQM at 100k among those whose mean on each task is
@@ -115,6 +116,10 @@ def report(runset: RunSet, score_ranges: dict[str, tuple[float, float]], reps: i
     if not all(runset.cell(task, label) for task in TASKS for label in (BACKBONE, DEFAULT)):
         raise ValueError(f"the rule compares against {BACKBONE} and {DEFAULT}: give runs of both on "
                          f"{' and '.join(TASKS)} (folders labelled by name, as the study's tables are)")
+    unranged = [task for task in TASKS if task not in score_ranges]
+    if unranged:   # a min-max of each comparison's own runs would normalise every comparison differently
+        raise ValueError(f"give --score-range for {' and '.join(unranged)}: the rule reads IQMs of scores "
+                         "normalised by fixed ranges, report.sh 2_100k's")
     parts = []
     readings = [read(runset, last, score_ranges, reps) for last in LASTS]
     for reading in readings:
