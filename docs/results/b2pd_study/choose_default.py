@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 from pixel_b2pd.analysis.render import format_interval, render
 from pixel_b2pd.analysis.runs import RunSet, find_runs
-from pixel_b2pd.analysis.stats import aggregate_metrics, improvement_probabilities, mean_ci
-from pixel_b2pd.analysis.table import aggregate_inputs
+from pixel_b2pd.analysis.stats import aggregate_metrics, improvement_probabilities
+from pixel_b2pd.analysis.table import aggregate_inputs, cell_estimates
 
 BACKBONE, DEFAULT, WITHOUT_PRIOR = "sac", "b2pd_sac", "b2pd_sac_sda"
 ETA_ZERO = "b2pd_sac_eta0"
@@ -65,6 +65,11 @@ class Reading:
             return WITHOUT_PRIOR
         return best
 
+    @property
+    def reads_prior_clause(self) -> bool:
+        """Whether the choice turns on eta = 0 against b2pd_sac_sda (eta = 0 would be chosen)."""
+        return self.choice in (ETA_ZERO, WITHOUT_PRIOR)
+
 
 def named(choice: str) -> str:
     return f"{choice} ({MEANING[choice]})"
@@ -83,33 +88,29 @@ def subset(runset: RunSet, labels: tuple[str, ...]) -> RunSet:
 
 def read(runset: RunSet, last: int, score_ranges: dict[str, tuple[float, float]], reps: int) -> Reading:
     present = [label for label in (DEFAULT, *ABLATIONS) if all(runset.cell(task, label) for task in TASKS)]
-    means = {label: {task: mean_ci([run.score(last) for run in runset.cell(task, label)]).mean for task in TASKS}
-             for label in present}
-    backbone_low = {}
-    for task in TASKS:
-        estimate = mean_ci([run.score(last) for run in runset.cell(task, BACKBONE)])
-        backbone_low[task] = estimate.low if estimate.low is not None else estimate.mean
+    with_prior_clause = ETA_ZERO in present and all(runset.cell(task, WITHOUT_PRIOR) for task in TASKS)
+    estimates = cell_estimates(subset(runset, (BACKBONE, *present)), last)
+    means = {label: {task: estimates[task, label].mean for task in TASKS} for label in present}
+    backbone_low = {task: estimates[task, BACKBONE].low if estimates[task, BACKBONE].low is not None
+                    else estimates[task, BACKBONE].mean for task in TASKS}
     qualifies = {label: all(means[label][task] >= backbone_low[task] for task in TASKS) for label in present}
-    iqm, default_above = {}, {}
-    for label in present:
-        normalised = aggregate_inputs(subset(runset, (DEFAULT, label)), last, score_ranges).normalised
-        iqm[label] = aggregate_metrics({label: normalised[label]}, reps=reps)[label]["IQM"]
-        if label != DEFAULT:
-            default_above[label] = improvement_probabilities(
-                {(DEFAULT, label): (normalised[DEFAULT], normalised[label])}, reps=reps)[DEFAULT, label]
-    eta_zero_above_without_prior = None
-    if ETA_ZERO in present and all(runset.cell(task, WITHOUT_PRIOR) for task in TASKS):
-        normalised = aggregate_inputs(subset(runset, (ETA_ZERO, WITHOUT_PRIOR)), last, score_ranges).normalised
-        eta_zero_above_without_prior = improvement_probabilities(
-            {(ETA_ZERO, WITHOUT_PRIOR): (normalised[ETA_ZERO], normalised[WITHOUT_PRIOR])},
-            reps=reps)[ETA_ZERO, WITHOUT_PRIOR]
-    return Reading(last, means, backbone_low, qualifies, iqm, default_above, eta_zero_above_without_prior)
+    # One normalisation for every label; each keeps its own seed count, as in the tables.
+    normalised = aggregate_inputs(subset(runset, (*present, *([WITHOUT_PRIOR] * with_prior_clause))), last,
+                                  score_ranges).normalised
+    iqm = {label: aggregate_metrics({label: normalised[label]}, reps=reps)[label]["IQM"] for label in present}
+    pairs = [(DEFAULT, label) for label in present if label != DEFAULT]
+    pairs += [(ETA_ZERO, WITHOUT_PRIOR)] * with_prior_clause
+    probabilities = improvement_probabilities({pair: (normalised[pair[0]], normalised[pair[1]]) for pair in pairs},
+                                              reps=reps) if pairs else {}
+    default_above = {y: probabilities[x, y] for x, y in pairs if x == DEFAULT}
+    return Reading(last, means, backbone_low, qualifies, iqm, default_above,
+                   probabilities.get((ETA_ZERO, WITHOUT_PRIOR)))
 
 
-def missing_seeds(runset: RunSet) -> list[str]:
-    """What the rule still waits for: each (configuration, task) with fewer than SEEDS seeds."""
-    return [f"{label} on {task} ({len(runset.cell(task, label))} of {SEEDS})" for label in (BACKBONE, DEFAULT,
-            *ABLATIONS) for task in TASKS if len(runset.cell(task, label)) < SEEDS]
+def missing_seeds(runset: RunSet, labels: tuple[str, ...]) -> list[str]:
+    """What the rule still waits for: each (configuration, task) of ``labels`` with fewer than SEEDS seeds."""
+    return [f"{label} on {task} ({len(runset.cell(task, label))} of {SEEDS})" for label in labels for task in TASKS
+            if len(runset.cell(task, label)) < SEEDS]
 
 
 def report(runset: RunSet, score_ranges: dict[str, tuple[float, float]], reps: int = 2000) -> str:
@@ -135,12 +136,11 @@ def report(runset: RunSet, score_ranges: dict[str, tuple[float, float]], reps: i
         parts.append(render(["configuration", "seeds per task", *(f"{task} mean" for task in TASKS),
                              "inside or above SAC's CI on both", "IQM", f"P({DEFAULT} > it)"], body, False, caption=(
             f"Scored by {score}; SAC's 95% CI starts at {lows}. The rule picks: {named(reading.choice)}"
-            + (prior_clause(reading) if reading.choice in (ETA_ZERO, WITHOUT_PRIOR) else "") + ".")))
+            + (prior_clause(reading) if reading.reads_prior_clause else "") + ".")))
     choices = {reading.last: reading.choice for reading in readings}
-    waiting = missing_seeds(runset)
-    if readings[0].choice in (ETA_ZERO, WITHOUT_PRIOR):   # the prior's clause reads b2pd_sac_sda's runs
-        waiting += [f"{WITHOUT_PRIOR} on {task} ({len(runset.cell(task, WITHOUT_PRIOR))} of {SEEDS})" for task in TASKS
-                    if len(runset.cell(task, WITHOUT_PRIOR)) < SEEDS]
+    waiting = missing_seeds(runset, (BACKBONE, DEFAULT, *ABLATIONS))
+    if readings[0].reads_prior_clause:
+        waiting += missing_seeds(runset, (WITHOUT_PRIOR,))
     verdict = (f"Not decided: the rule waits for {', '.join(waiting)}; by the runs so far it would pick "
                f"{named(choices[1])}." if waiting else f"Decided: {named(choices[1])}.")
     disagreeing = [f"the last {last} would pick {named(choice)}" for last, choice in choices.items()
