@@ -94,14 +94,17 @@ def read(runset: RunSet, last: int, score_ranges: dict[str, tuple[float, float]]
     backbone_low = {task: estimates[task, BACKBONE].low if estimates[task, BACKBONE].low is not None
                     else estimates[task, BACKBONE].mean for task in TASKS}
     qualifies = {label: all(means[label][task] >= backbone_low[task] for task in TASKS) for label in present}
-    # One normalisation for every label; each keeps its own seed count, as in the tables.
-    normalised = aggregate_inputs(subset(runset, (*present, *([WITHOUT_PRIOR] * with_prior_clause))), last,
-                                  score_ranges).normalised
-    iqm = {label: aggregate_metrics({label: normalised[label]}, reps=reps)[label]["IQM"] for label in present}
     pairs = [(DEFAULT, label) for label in present if label != DEFAULT]
-    pairs += [(ETA_ZERO, WITHOUT_PRIOR)] * with_prior_clause
+    if with_prior_clause:
+        pairs.append((ETA_ZERO, WITHOUT_PRIOR))
+    # One normalisation for every label; each keeps its own seed count, as in the tables.
+    labels = (*present, WITHOUT_PRIOR) if with_prior_clause else tuple(present)
+    normalised = aggregate_inputs(subset(runset, labels), last, score_ranges).normalised
+    # The intervals are seeded per key, so one call for all labels gives each label's own.
+    aggregates = aggregate_metrics({label: normalised[label] for label in present}, reps=reps)
+    iqm = {label: aggregates[label]["IQM"] for label in present}
     probabilities = improvement_probabilities({pair: (normalised[pair[0]], normalised[pair[1]]) for pair in pairs},
-                                              reps=reps) if pairs else {}
+                                              reps=reps)
     default_above = {y: probabilities[x, y] for x, y in pairs if x == DEFAULT}
     return Reading(last, means, backbone_low, qualifies, iqm, default_above,
                    probabilities.get((ETA_ZERO, WITHOUT_PRIOR)))
